@@ -1,0 +1,84 @@
+"""Reader for the BROAD benchmark trials (MATLAB ``.mat``), converted to body FRD / NED.
+
+BROAD (Laidig, Caruso, Cereatti, Seel, "BROAD - A Benchmark for Robust Inertial Orientation
+Estimation", Data 6(7):72, 2021; CC-BY-4.0) records a handheld IMU in a z-up body frame (the
+accelerometer reads +9.81 on the up axis at rest) against optical motion capture, with
+``opt_quat`` rotating the IMU frame into ENU. Here, as everywhere in gyrovert:
+
+    f_FRD = (x, -y, -z) of the BROAD vector (gyro and accelerometer alike)
+    q_FRD->NED = q(ENU->NED) * q_BROAD * q(FRD->FLU)
+
+with both fixed rotations 180-degree turns, about (1, 1, 0)/sqrt(2) and about x.
+Needs scipy (``pip install gyrovert[test]``) to read MATLAB files.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from estimator import quaternion
+
+from .csv_contract import ImuTable, write_imu_csv
+
+_Q_ENU_TO_NED = np.array([0.0, math.sqrt(0.5), math.sqrt(0.5), 0.0])
+_Q_FRD_TO_FLU = np.array([0.0, 1.0, 0.0, 0.0])
+_FLU_TO_FRD = np.array([1.0, -1.0, -1.0])
+
+
+@dataclass
+class BroadTrial:
+    name: str
+    imu: ImuTable
+    q_ref: np.ndarray
+    """(N, 4) motion-capture attitude body FRD -> NED, NaN where the markers were lost."""
+    movement: np.ndarray
+    """(N,) bool: the samples the benchmark scores."""
+    sampling_rate_hz: float
+
+
+def load_broad_trial(path: str | Path) -> BroadTrial:
+    try:
+        from scipy.io import loadmat
+    except ImportError as exc:  # pragma: no cover - scipy is in the test extra
+        raise RuntimeError("reading BROAD .mat files needs scipy: pip install 'gyrovert[test]'") from exc
+    path = Path(path)
+    m = loadmat(path)
+    rate = float(np.asarray(m["sampling_rate"]).ravel()[0])
+    gyr = np.asarray(m["imu_gyr"], float) * _FLU_TO_FRD
+    acc = np.asarray(m["imu_acc"], float) * _FLU_TO_FRD
+    q_b = np.asarray(m["opt_quat"], float)
+    q = quaternion.multiply_array(quaternion.multiply_array(_Q_ENU_TO_NED, q_b), _Q_FRD_TO_FLU)
+    q = np.where(q[:, :1] < 0, -q, q)
+    n = len(gyr)
+    t = np.arange(n) / rate
+    return BroadTrial(name=path.stem, imu=ImuTable(t_s=t, gyro_rad_s=gyr, accel_m_s2=acc), q_ref=q,
+                      movement=np.asarray(m["movement"]).ravel().astype(bool), sampling_rate_hz=rate)
+
+
+def write_trial_csv(trial: BroadTrial, prefix: str | Path) -> tuple[Path, Path]:
+    """Write ``PREFIX.imu.csv.gz`` (the input contract) and ``PREFIX.reference.csv.gz``
+    (``t,qw,qx,qy,qz,scored``) for ``gyrovert replay --reference``."""
+    prefix = Path(prefix)
+    imu_path = prefix.with_name(prefix.name + ".imu.csv.gz")
+    ref_path = prefix.with_name(prefix.name + ".reference.csv.gz")
+    write_imu_csv(imu_path, trial.imu)
+    import gzip
+
+    with gzip.open(ref_path, "wt", encoding="utf-8", newline="") as fh:
+        fh.write("t,qw,qx,qy,qz,scored\n")
+        np.savetxt(fh, np.column_stack([trial.imu.t_s, trial.q_ref, trial.movement.astype(float)]),
+                   fmt=["%.6f", "%.9g", "%.9g", "%.9g", "%.9g", "%d"], delimiter=",")
+    return imu_path, ref_path
+
+
+if __name__ == "__main__":  # python -m mavlink_bridge.broad TRIAL.mat OUT_PREFIX
+    if len(sys.argv) != 3:
+        print("usage: python -m mavlink_bridge.broad TRIAL.mat OUT_PREFIX", file=sys.stderr)
+        sys.exit(2)
+    for p in write_trial_csv(load_broad_trial(sys.argv[1]), sys.argv[2]):
+        print(f"wrote {p}")

@@ -1,0 +1,55 @@
+"""The plain filter on the real BROAD trials (CC-BY-4.0, Laidig et al. 2021), and the shipped demo trial.
+
+Thresholds are the inclination RMSE measured for the paper's filter at tau = 2 s plus a small margin:
+a regression (a sign, a frame, a unit) moves these by degrees.
+"""
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+from estimator import FilterParams, estimate
+from mavlink_bridge.broad import load_broad_trial
+from mavlink_bridge.csv_contract import read_attitude_csv, read_imu_csv
+from mavlink_bridge.replay import score_against_reference
+
+PLAIN_TAU2_RMSE_DEG = {  # measured 0.71, 1.22, 14.32, 10.12, 1.16
+    "01_undisturbed_slow_rotation_A": 0.75,
+    "06_undisturbed_fast_rotation_A": 1.30,
+    "15_undisturbed_fast_translation_A": 14.8,
+    "21_undisturbed_fast_combined": 10.5,
+    "24_disturbed_tapping_A": 1.22,
+}
+
+
+@pytest.mark.parametrize("trial", sorted(PLAIN_TAU2_RMSE_DEG))
+def test_plain_filter_on_broad(shared_data, trial):
+    tr = load_broad_trial(shared_data(f"broad/{trial}.mat"))
+    est = estimate(tr.imu.t_s, tr.imu.gyro_rad_s, tr.imu.accel_m_s2, FilterParams(tau_s=2.0))
+    sc = score_against_reference(est.t_s, est.q, tr.imu.accel_m_s2, tr.imu.t_s, tr.q_ref, tr.movement)
+    assert sc["samples_scored"] > 30_000
+    assert sc["gyrovert"]["inclination_rmse_deg"] < PLAIN_TAU2_RMSE_DEG[trial]
+    # the filter is far better than the accelerometer alone (frames right, units right)
+    assert sc["gyrovert"]["inclination_rmse_deg"] < 0.3 * sc["accel_only"]["inclination_rmse_deg"]
+
+
+def test_frames_at_rest_match_the_reference(shared_data):
+    """At rest, accelerometer tilt in FRD and the converted motion-capture attitude agree to < 2 degrees."""
+    tr = load_broad_trial(shared_data("broad/01_undisturbed_slow_rotation_A.mat"))
+    still = ~tr.movement
+    still[: int(2 * tr.sampling_rate_hz)] = False
+    sc = score_against_reference(tr.imu.t_s[still], tr.q_ref[still], tr.imu.accel_m_s2[still],
+                                 tr.imu.t_s[still], tr.q_ref[still], None)
+    assert sc["accel_only"]["inclination_rmse_deg"] < 2.0
+
+
+def test_shipped_demo_trial_is_the_broad_trial(shared_data):
+    tr = load_broad_trial(shared_data("broad/21_undisturbed_fast_combined.mat"))
+    table, report = read_imu_csv(ROOT / "flight_logs/broad/21_undisturbed_fast_combined.imu.csv.gz")
+    ref_path = ROOT / "flight_logs/broad/21_undisturbed_fast_combined.reference.csv.gz"
+    t_ref, q_ref, scored, _ = read_attitude_csv(ref_path)
+    assert report.rows_skipped == 0 and len(table) == len(tr.imu.t_s)
+    np.testing.assert_allclose(table.accel_m_s2, tr.imu.accel_m_s2, rtol=1e-8, atol=1e-9)
+    np.testing.assert_allclose(table.gyro_rad_s, tr.imu.gyro_rad_s, rtol=1e-8, atol=1e-9)
+    np.testing.assert_array_equal(scored, tr.movement)
+    np.testing.assert_allclose(q_ref, tr.q_ref, rtol=1e-8, atol=1e-8)

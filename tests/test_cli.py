@@ -1,0 +1,100 @@
+"""`gyrovert replay` end to end, as a subprocess of the installed console script."""
+
+import csv
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from synth import piecewise_rate_motion
+
+from mavlink_bridge.csv_contract import OUTPUT_COLUMNS
+
+GYROVERT = shutil.which("gyrovert", path=str(Path(sys.executable).parent))
+
+
+def run(*args, check=True):
+    assert GYROVERT, "the gyrovert console script is not installed in this environment"
+    p = subprocess.run([GYROVERT, *map(str, args)], capture_output=True, text=True, timeout=120)
+    if check and p.returncode != 0:
+        raise AssertionError(f"gyrovert {args} failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")
+    return p
+
+
+@pytest.fixture
+def imu_csv(tmp_path):
+    t, gyro, accel, q = piecewise_rate_motion([(1.0, 0.0, 0.0, 0.0), (1.0, 0.5, 0.2, 0.1)], 100.0)
+    path = tmp_path / "imu.csv"
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t", "gx", "gy", "gz", "ax", "ay", "az", "airspeed", "vn", "ve", "vd"])
+        for i in range(len(t)):
+            w.writerow([f"{t[i]:.6f}", *gyro[i], *accel[i], 20.0 if i % 10 == 0 else "", "", "", ""])
+    ref = tmp_path / "ref.csv"
+    with open(ref, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["t", "qw", "qx", "qy", "qz"])
+        for i in range(len(t)):
+            w.writerow([f"{t[i]:.6f}", *q[i]])
+    return path, ref, len(t)
+
+
+def test_replay_writes_the_contract(imu_csv, tmp_path):
+    path, ref, n = imu_csv
+    out = tmp_path / "out.csv"
+    p = run("replay", path, "-o", out, "--tau", "0.5", "--reference", ref)
+    assert "none skipped" in p.stdout and "gyrovert" in p.stdout
+    with open(out) as fh:
+        rows = list(csv.reader(fh))
+    assert tuple(rows[0][:8]) == OUTPUT_COLUMNS and "status" in rows[0]
+    assert len(rows) == n + 1
+    data = np.array(rows[1:], float)
+    assert np.all(np.isfinite(data[:, :8]))
+    # exact sensors: the estimate is the truth, and the score says so
+    assert float(p.stdout.split("gyrovert  ")[-1].split()[0]) < 0.01
+
+
+def test_bad_rows_are_skipped_and_counted(imu_csv, tmp_path):
+    path, _, n = imu_csv
+    lines = path.read_text().splitlines()
+    lines[5] = lines[5].replace(lines[5].split(",")[2], "abc", 1)  # non-numeric gyro
+    lines[9] = lines[9].replace(lines[9].split(",")[4], "nan", 1)  # NaN accel
+    lines.insert(12, lines[11])  # duplicate time
+    lines.insert(20, "0.001000" + lines[20][lines[20].index(","):])  # time going back
+    path.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out.csv"
+    p = run("replay", path, "-o", out, "--json")
+    import json
+
+    summary = json.loads(p.stdout)
+    assert summary["rows_skipped"] == 4
+    assert summary["skipped_by_reason"] == {"non-numeric or non-finite required value": 2, "t not increasing": 2}
+    assert summary["samples"] == n - 2
+    assert len(out.read_text().splitlines()) == n - 2 + 1
+
+
+def test_missing_column_is_a_clear_error(tmp_path):
+    path = tmp_path / "bad.csv"
+    path.write_text("t,gx,gy,gz,ax,ay\n0,0,0,0,0,0\n")
+    p = run("replay", path, check=False)
+    assert p.returncode == 2
+    assert "missing required column 'az'" in p.stderr
+
+
+def test_noise_figures_set_tau_and_bad_values_are_refused(imu_csv):
+    path, _, _ = imu_csv
+    import json
+
+    s = json.loads(run("replay", path, "--arw", "1e-3", "--vrw", "1e-2", "--json").stdout)
+    assert s["tau_s"] == pytest.approx(1e-2 / (9.80665 * 1e-3))
+    assert math.isfinite(s["predicted_tilt_sigma_deg"])
+    p = run("replay", path, "--tau", "-1", check=False)
+    assert p.returncode == 2 and "tau_s" in p.stderr
+
+
+def test_help_answers(tmp_path):
+    p = run("replay", "--help")
+    assert "--tau" in p.stdout and "--reference" in p.stdout

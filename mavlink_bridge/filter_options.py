@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import tomllib
+from pathlib import Path
 
 from estimator import FilterParams
 
@@ -17,6 +19,9 @@ ALIASES: dict[str, str] = {
 
 def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("filter parameters (see README: Parameters)")
+    group.add_argument("--config", type=Path, metavar="FILE",
+                       help="TOML file with a [filter] table of parameters (the field names below, "
+                            "e.g. tau_s = 1.5); options given on the command line override it")
     docs = FilterParams.field_docs()
     for f in dataclasses.fields(FilterParams):
         flags = [f"--{f.name.replace('_', '-')}"]
@@ -30,8 +35,32 @@ def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
         group.add_argument(*flags, **kwargs)
 
 
+def load_filter_config(path: Path) -> dict:
+    """The ``[filter]`` table of a TOML config file, checked against the FilterParams fields."""
+    try:
+        with open(path, "rb") as fh:
+            doc = tomllib.load(fh)
+    except OSError as exc:
+        raise ValueError(f"cannot read config file {path}: {exc.strerror}") from exc
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"config file {path} is not valid TOML: {exc}") from exc
+    table = doc.get("filter", {})
+    if not isinstance(table, dict):
+        raise ValueError(f"config file {path}: [filter] must be a table")
+    known = {f.name for f in dataclasses.fields(FilterParams)}
+    unknown = sorted(set(table) - known)
+    if unknown:
+        raise ValueError(f"config file {path}: unknown [filter] key(s) {', '.join(unknown)}; "
+                         f"expected some of {', '.join(sorted(known))}")
+    return dict(table)
+
+
 def params_from_args(args: argparse.Namespace) -> FilterParams:
-    """A FilterParams from the parsed options; raises ValueError with the field's own message."""
-    given = {f.name: getattr(args, f"param_{f.name}") for f in dataclasses.fields(FilterParams)}
-    given = {k: (tuple(v) if isinstance(v, list) else v) for k, v in given.items() if v is not None}
+    """A FilterParams from ``--config`` and the options; raises ValueError with the field's own message."""
+    given = load_filter_config(args.config) if getattr(args, "config", None) else {}
+    for f in dataclasses.fields(FilterParams):
+        value = getattr(args, f"param_{f.name}")
+        if value is not None:
+            given[f.name] = value
+    given = {k: (tuple(v) if isinstance(v, list) else v) for k, v in given.items()}
     return FilterParams(**given)

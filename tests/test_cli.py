@@ -98,3 +98,16 @@ def test_noise_figures_set_tau_and_bad_values_are_refused(imu_csv):
 def test_help_answers(tmp_path):
     p = run("replay", "--help")
     assert "--tau" in p.stdout and "--reference" in p.stdout
+
+
+def test_config_file_and_override(imu_csv, tmp_path):
+    import json
+
+    path, _, _ = imu_csv
+    cfg = tmp_path / "gyrovert.toml"
+    cfg.write_text("[filter]\ntau_s = 0.75\nmax_gap_s = 0.2\n")
+    assert json.loads(run("replay", path, "--config", cfg, "--json").stdout)["tau_s"] == 0.75
+    assert json.loads(run("replay", path, "--config", cfg, "--tau", "3", "--json").stdout)["tau_s"] == 3.0
+    cfg.write_text("[filter]\ntau = 0.75\n")
+    p = run("replay", path, "--config", cfg, check=False)
+    assert p.returncode == 2 and "unknown [filter] key(s) tau" in p.stderr

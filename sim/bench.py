@@ -1,0 +1,91 @@
+"""One bench run: fly a scenario, measure it with the IMU model, run every estimator, score them."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from estimator import Estimate, FilterParams
+
+from . import references
+from .aiding import Aiding, AidingModel, simulate_aiding
+from .flight import Flight, fly
+from .imu_model import ImuRecord, preset, simulate_imu
+from .scenarios import get_scenario
+from .scoring import bias_floor_deg, score
+
+__all__ = ["BenchResult", "run_bench", "ESTIMATORS"]
+
+ESTIMATORS = ("gyrovert", "gyrovert_aided", "plain", "vqf", "fusion", "accel_only")
+"""Columns of the report, in order. ``gyrovert_aided`` runs once ``estimator.estimate`` takes aiding."""
+
+
+@dataclass
+class BenchResult:
+    flight: Flight
+    imu_preset: str
+    seed: int
+    imu: ImuRecord
+    aiding: Aiding
+    q_true: np.ndarray
+    """(M, 4) truth at the IMU samples that reached the estimator."""
+    estimate: Estimate
+    """gyrovert (aided when available), the one written to estimate.csv."""
+    quaternions: dict[str, np.ndarray] = field(default_factory=dict)
+    scores: dict[str, dict] = field(default_factory=dict)
+    unavailable: dict[str, str] = field(default_factory=dict)
+    bias_floor_deg: float = float("nan")
+
+    @property
+    def window_s(self) -> tuple[float, float]:
+        return self.flight.manoeuvre_window_s
+
+    def report(self) -> dict:
+        f = self.flight
+        nf = np.linalg.norm(f.specific_force_m_s2, axis=1) / 9.80665
+        return {
+            "scenario": f.scenario, "aircraft": f.aircraft, "imu": self.imu_preset, "seed": self.seed,
+            "rate_hz": f.rate_hz, "duration_s": float(f.t_s[-1]), "samples": int(len(self.imu.t_s)),
+            "samples_dropped": int((~self.imu.kept).sum()), "samples_saturated": self.imu.saturated_samples,
+            "manoeuvre_window_s": list(self.window_s),
+            "phases": [{"name": n, "t_start_s": a, "t_end_s": b, "manoeuvre": m} for n, a, b, m in f.phases],
+            "load_factor_max": float(nf.max()), "load_factor_min": float(nf.min()),
+            "accel_bias_m_s2": self.imu.accel_bias_m_s2.tolist(), "gyro_bias_rad_s": self.imu.gyro_bias_rad_s.tolist(),
+            "accel_bias_floor_deg": self.bias_floor_deg,
+            "scores": self.scores, "unavailable": self.unavailable,
+        }
+
+
+def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "icm42688", rate_hz: float = 400.0,
+              seed: int = 1, duration_s: float | None = None, params: FilterParams | None = None,
+              estimators: tuple[str, ...] = ESTIMATORS, aiding_model: AidingModel | None = None,
+              imu_overrides: dict | None = None,
+              progress: Callable[[float, float], None] | None = None) -> BenchResult:
+    """Fly, measure, estimate, score. Missing optional reference packages are recorded, not raised."""
+    flight = fly(get_scenario(scenario), aircraft, duration_s, rate_hz, progress=progress)
+    model = preset(imu_preset, **(imu_overrides or {}))
+    imu = simulate_imu(flight.t_s, flight.gyro_rad_s, flight.specific_force_m_s2, model, seed)
+    kept = imu.kept
+    aiding = simulate_aiding(imu.t_s, flight.airspeed_m_s[kept], flight.vel_ned_m_s[kept],
+                             aiding_model or AidingModel(), seed + 1)
+    q_true = flight.q[kept]
+    res = BenchResult(flight=flight, imu_preset=imu_preset, seed=seed, imu=imu, aiding=aiding, q_true=q_true,
+                      estimate=None, bias_floor_deg=bias_floor_deg(imu.accel_bias_m_s2))  # type: ignore[arg-type]
+    t, gyro, accel = imu.t_s, imu.gyro_rad_s, imu.accel_m_s2
+    for name in estimators:
+        try:
+            if name in ("gyrovert", "gyrovert_aided"):
+                est = references.gyrovert_estimate(t, gyro, accel, params=params, airspeed_m_s=aiding.airspeed_m_s,
+                                                   vel_ned_m_s=aiding.vel_ned_m_s, aided=name == "gyrovert_aided")
+                res.estimate = est  # the aided one, when it runs, comes last and wins
+                q = est.q
+            else:
+                q = references.run_reference(name, t, gyro, accel)
+        except references.UnavailableError as exc:
+            res.unavailable[name] = str(exc)
+            continue
+        res.quaternions[name] = q
+        res.scores[name] = score(t, q, q_true, res.window_s)
+    return res

@@ -1,0 +1,127 @@
+"""Fly a scenario in JSBSim with a realistic IMU and score gyrovert and the reference estimators.
+
+Writes DIR/imu.csv (t,gx,gy,gz,ax,ay,az,airspeed,vn,ve,vd: the replay CSV contract; airspeed and
+GPS velocity are NaN between their samples), DIR/truth.csv (t,qw,qx,qy,qz,roll,pitch,yaw),
+DIR/estimate.csv (gyrovert, aided when the estimator accepts aiding), DIR/report.json (the scores,
+the IMU's drawn errors, the accelerometer-bias floor) and DIR/attitude.png.
+The reference estimators VQF and x-io Fusion come with the bench extra (pip install 'gyrovert[bench]');
+without them their columns say "n/a".
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from mavlink_bridge.filter_options import add_filter_arguments, params_from_args
+
+HELP = "fly a manoeuvre in JSBSim with a realistic IMU and score the estimators against the truth"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", nargs="?", help="scenario name (see --list)")
+    p.add_argument("-o", "--output", type=Path, metavar="DIR", help="directory to write the results to")
+    p.add_argument("--list", action="store_true", help="list the scenarios, one a line, name first")
+    p.add_argument("--aircraft", help="JSBSim aircraft (c172x or f16; default: the scenario's first)")
+    p.add_argument("--imu", default="icm42688", metavar="PRESET",
+                   help="IMU error preset: icm42688 (default), bmi088, adis16470, uncalibrated")
+    p.add_argument("--rate", type=float, default=400.0, metavar="HZ", help="IMU sample rate (default 400)")
+    p.add_argument("--seed", type=int, default=1, help="seed of the IMU and GPS noise (default 1)")
+    p.add_argument("--duration", type=float, metavar="S", help="simulated seconds (default: the scenario's)")
+    p.add_argument("--vibration", metavar="G,HZ",
+                   help="add an engine vibration sinusoid: amplitude in g along body z, frequency in Hz")
+    p.add_argument("--no-plot", action="store_true", help="skip attitude.png")
+    add_filter_arguments(p)
+
+
+def _list() -> int:
+    from .scenarios import SCENARIOS
+
+    for s in SCENARIOS.values():
+        print(f"{s.name:<11} {'/'.join(s.aircraft):<10} {s.default_duration_s:>5.0f} s  {s.description}")
+    return 0
+
+
+def _fmt(x) -> str:
+    return "  n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:5.2f}"
+
+
+def print_scores(report: dict, stream=sys.stdout) -> None:
+    print(f"{report['scenario']} on {report['aircraft']}, IMU {report['imu']} at {report['rate_hz']:g} Hz: "
+          f"load factor {report['load_factor_min']:.2f}..{report['load_factor_max']:.2f} g, "
+          f"accelerometer-bias floor atan(b_a/g) = {report['accel_bias_floor_deg']:.2f} deg", file=stream)
+    print(f"  {'estimator':<15}{'tilt RMSE':>10}{'tilt max':>9}{'man RMSE':>9}{'man max':>8}"
+          f"{'roll RMSE':>10}{'pitch RMSE':>11}{'recover':>9}   [deg, s]", file=stream)
+    for name, s in report["scores"].items():
+        rec = s["recovery_s"]
+        print(f"  {name:<15}{_fmt(s['tilt_rmse_run_deg']):>10}{_fmt(s['tilt_max_run_deg']):>9}"
+              f"{_fmt(s['tilt_rmse_manoeuvre_deg']):>9}{_fmt(s['tilt_max_manoeuvre_deg']):>8}"
+              f"{_fmt(s['roll_rmse_run_deg']):>10}{_fmt(s['pitch_rmse_run_deg']):>11}"
+              f"{'never' if rec is None else f'{rec:.1f}':>9}", file=stream)
+    for name, why in report["unavailable"].items():
+        print(f"  {name:<15}unavailable: {why}", file=stream)
+
+
+def write_outputs(result, out: Path, plot: bool = True) -> dict:
+    """The five files of a run; returns the report written to report.json."""
+    from mavlink_bridge.csv_contract import ImuTable, write_estimate_csv, write_imu_csv
+
+    out.mkdir(parents=True, exist_ok=True)
+    imu = result.imu
+    write_imu_csv(out / "imu.csv", ImuTable(t_s=imu.t_s, gyro_rad_s=imu.gyro_rad_s, accel_m_s2=imu.accel_m_s2,
+                                            airspeed_m_s=result.aiding.airspeed_m_s,
+                                            vel_ned_m_s=result.aiding.vel_ned_m_s))
+    e = result.flight.euler_rad[imu.kept]
+    write_estimate_csv(out / "truth.csv", imu.t_s, result.q_true, e[:, 0], e[:, 1], e[:, 2])
+    est = result.estimate
+    write_estimate_csv(out / "estimate.csv", est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
+        "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
+        "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1], "bias_z": est.gyro_bias_rad_s[:, 2]})
+    report = result.report()
+    report["estimate_csv_is"] = "gyrovert_aided" if "gyrovert_aided" in result.scores else "gyrovert"
+    (out / "report.json").write_text(json.dumps(report, indent=1, default=float, allow_nan=True) + "\n")
+    if plot:
+        from .plot import plot_attitude
+
+        plot_attitude(result, out / "attitude.png")
+    return report
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.list:
+        return _list()
+    if not args.scenario or not args.output:
+        print("gyrovert sim: give a SCENARIO and -o DIR (or --list)", file=sys.stderr)
+        return 2
+    try:
+        params = params_from_args(args)
+        overrides = {}
+        if args.vibration:
+            g_amp, hz = (float(x) for x in args.vibration.split(","))
+            overrides = {"vibration_m_s2": g_amp * 9.80665, "vibration_hz": hz}
+    except ValueError as exc:
+        print(f"gyrovert sim: bad option: {exc}", file=sys.stderr)
+        return 2
+
+    from .bench import run_bench
+    from .jsbsim_adapter import TrimError
+    from .progress import ProgressBar
+
+    bar = ProgressBar(f"gyrovert sim {args.scenario}")
+    try:
+        result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu, rate_hz=args.rate,
+                           seed=args.seed, duration_s=args.duration, params=params, imu_overrides=overrides,
+                           progress=bar)
+    except (ValueError, TrimError) as exc:
+        bar.finish()
+        print(f"gyrovert sim: {exc}", file=sys.stderr)
+        return 2
+    bar.finish("flown and scored")
+    report = write_outputs(result, args.output, plot=not args.no_plot)
+    print_scores(report)
+    print(f"  wrote {args.output}/imu.csv, truth.csv, estimate.csv, report.json"
+          f"{'' if args.no_plot else ', attitude.png'}")
+    return 0

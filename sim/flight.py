@@ -1,0 +1,110 @@
+"""Fly a scenario in JSBSim and record the truth at every IMU sample instant."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from estimator import quaternion
+
+from .autopilot import Autopilot
+from .jsbsim_adapter import FlightState, JsbsimAircraft
+from .scenarios import PhaseContext, Scenario
+
+__all__ = ["Flight", "fly"]
+
+
+@dataclass(frozen=True)
+class Flight:
+    """The truth of one flight, one row per IMU sample instant (the sensor's own clock)."""
+
+    scenario: str
+    aircraft: str
+    rate_hz: float
+    t_s: np.ndarray
+    q: np.ndarray
+    """(N, 4) body FRD -> NED."""
+    euler_rad: np.ndarray
+    """(N, 3) roll, pitch, yaw."""
+    gyro_rad_s: np.ndarray
+    """(N, 3) true body rates."""
+    specific_force_m_s2: np.ndarray
+    """(N, 3) true specific force at the CG, body FRD."""
+    vel_ned_m_s: np.ndarray
+    airspeed_m_s: np.ndarray
+    altitude_m: np.ndarray
+    phases: list[tuple[str, float, float, bool]]
+    """(name, t_start, t_end, is_manoeuvre) per phase."""
+
+    @property
+    def manoeuvre_window_s(self) -> tuple[float, float]:
+        man = [(a, b) for _, a, b, m in self.phases if m]
+        return (min(a for a, _ in man), max(b for _, b in man)) if man else (self.t_s[0], self.t_s[-1])
+
+
+def fly(scenario: Scenario, aircraft: str | None = None, duration_s: float | None = None, rate_hz: float = 400.0,
+        progress: Callable[[float, float], None] | None = None) -> Flight:
+    """Fly ``scenario`` (on its default aircraft unless given) for ``duration_s`` (its default unless given).
+
+    JSBSim steps at the IMU rate (with sub-steps when that is below 100 Hz); the truth is recorded
+    after each IMU period. ``progress(t_s, duration_s)`` is called now and then.
+    """
+    aircraft = aircraft or scenario.aircraft[0]
+    if aircraft not in scenario.aircraft:
+        raise ValueError(f"scenario {scenario.name} is flown with {', '.join(scenario.aircraft)}, not {aircraft!r}")
+    duration = float(duration_s if duration_s is not None else scenario.default_duration_s)
+    if not (math.isfinite(duration) and duration >= scenario.min_duration_s):
+        raise ValueError(f"scenario {scenario.name} needs a duration of at least {scenario.min_duration_s:g} s, "
+                         f"got {duration_s!r}")
+    if not (math.isfinite(rate_hz) and 20.0 <= rate_hz <= 2000.0):
+        raise ValueError(f"rate_hz must be an IMU rate in [20, 2000] Hz, got {rate_hz!r}")
+    plan = scenario.build(aircraft, duration)
+    substeps = max(1, math.ceil(100.0 / rate_hz))
+    period = 1.0 / rate_hz
+    ac = JsbsimAircraft(aircraft, period / substeps)
+    state = ac.initialise(altitude_m=plan.altitude_m, airspeed_m_s=plan.airspeed_m_s, on_ground=plan.on_ground)
+    start = state
+    pilot = Autopilot(aircraft, period, ac.throttle)
+
+    n = int(round(plan.duration_s * rate_hz))
+    rec = np.empty((n, 17))
+    phases: list[tuple[str, float, float, bool]] = []
+    t_phase_end = 0.0
+    k = 0
+    t0 = state.t_s
+    for phase in plan.phases:
+        t_phase_start, t_phase_end = t_phase_end, t_phase_end + phase.duration_s
+        phases.append((phase.name, t_phase_start, t_phase_end, phase.manoeuvre))
+        entry = state
+        ac.set_turbulence(*(phase.turbulence or (0, 0.0)))
+        ac.set_brakes(phase.brakes)
+        while k < n and (k + 1) * period <= t_phase_end + 1e-9:
+            cmd = phase.command(state, PhaseContext(entry=entry, start=start, t_in_phase_s=state.t_s - t0 -
+                                                    t_phase_start))
+            aileron, elevator, rudder, throttle = pilot.controls(state, cmd)
+            ac.set_controls(aileron=aileron, elevator=elevator, rudder=rudder, throttle=throttle)
+            if cmd.on_ground:
+                ac.set_steering(rudder)
+            for _ in range(substeps):
+                state = ac.step()
+            rec[k] = _row((k + 1) * period, state)
+            k += 1
+            if progress is not None and k % 2000 == 0:
+                progress(k * period, plan.duration_s)
+    if progress is not None:
+        progress(k * period, plan.duration_s)
+    rec = rec[:k]
+    euler = rec[:, 1:4]
+    return Flight(
+        scenario=scenario.name, aircraft=aircraft, rate_hz=rate_hz, t_s=rec[:, 0].copy(),
+        q=quaternion.from_euler_array(euler[:, 0], euler[:, 1], euler[:, 2]), euler_rad=euler.copy(),
+        gyro_rad_s=rec[:, 4:7].copy(), specific_force_m_s2=rec[:, 7:10].copy(), vel_ned_m_s=rec[:, 10:13].copy(),
+        airspeed_m_s=rec[:, 13].copy(), altitude_m=rec[:, 14].copy(), phases=phases)
+
+
+def _row(t: float, s: FlightState) -> list[float]:
+    return [t, s.roll_rad, s.pitch_rad, s.yaw_rad, *s.rates_rad_s, *s.specific_force_m_s2, *s.vel_ned_m_s,
+            s.airspeed_m_s, s.altitude_m, s.alpha_rad, s.beta_rad]

@@ -10,7 +10,7 @@ Structure (cascaded, every loop a PD or PI):
   command directly; pitch error -> pitch-rate command, limited so that the load factor stays below
   ``n_max`` (``q <= (n_max - cos(theta)) g / V``), plus the turn's own pitch rate
   ``g sin(phi) tan(phi) / V`` -> elevator (PI on the rate error; +elevator is nose down);
-* yaw: sideslip -> rudder (PI, for coordination; +rudder yaws left);
+* yaw: lateral specific force (the ball) -> rudder (PI, for coordination; +rudder yaws left);
 * throttle: fixed, or PI on true airspeed.
 """
 
@@ -43,26 +43,31 @@ class Gains:
     k_alt: float  # climb-rate command per altitude error, 1/s
     vs_max_m_s: float
     ki_vs: float  # pitch command per integrated climb-rate error, rad/m
-    kp_yaw: float  # rudder per sideslip, 1/rad
+    kp_yaw: float  # rudder per lateral specific force, 1/g
     ki_yaw: float
     rudder_limit: float  # |rudder command| limit (the f16 yaw damper needs more than 1)
     kp_speed: float  # throttle per airspeed error, 1/(m/s)
     ki_speed: float
     n_max: float  # load-factor limit of the pitch loop
+    k_ff_n: float = 0.0  # elevator per g of commanded load-factor increment (feed-forward)
     kp_heading: float = 2.0  # rudder per heading error on the ground, 1/rad (+rudder yaws left)
     kd_heading: float = 1.0
 
 
+K_FF_C172 = 0.1
+K_FF_F16 = 0.12
 GAINS: dict[str, Gains] = {
     "c172x": Gains(k_bank=1.5, p_max_rad_s=math.radians(45), p_dot_max_rad_s2=math.radians(90),
                    kp_roll=1.2, ki_roll=1.0,
                    k_pitch=2.0, kp_pitch=3.0, ki_pitch=1.0, k_alt=0.15, vs_max_m_s=5.0, ki_vs=0.002,
-                   kp_yaw=-4.0, ki_yaw=-4.0, rudder_limit=1.0, kp_speed=0.05, ki_speed=0.01, n_max=3.5),
+                   kp_yaw=-4.0, ki_yaw=-4.0, rudder_limit=1.0, kp_speed=0.05, ki_speed=0.01, n_max=3.5,
+                   k_ff_n=K_FF_C172),
     # The f16's own FCS is a g / roll-rate command system: the loops above it need little integral action.
     "f16": Gains(k_bank=3.0, p_max_rad_s=math.radians(150), p_dot_max_rad_s2=math.radians(300),
                  kp_roll=0.5, ki_roll=0.5,
                  k_pitch=2.0, kp_pitch=3.0, ki_pitch=0.5, k_alt=0.08, vs_max_m_s=30.0, ki_vs=0.001,
-                 kp_yaw=-40.0, ki_yaw=-20.0, rudder_limit=5.0, kp_speed=0.05, ki_speed=0.02, n_max=7.0),
+                 kp_yaw=-1.0, ki_yaw=-4.0, rudder_limit=5.0, kp_speed=0.05, ki_speed=0.02, n_max=7.0,
+                 k_ff_n=K_FF_F16),
 }
 
 
@@ -72,7 +77,8 @@ class Command:
 
     bank_rad: float = 0.0
     altitude_m: float | None = None
-    """Hold this altitude (None: fly ``pitch_rad``)."""
+    """Hold this altitude (None: hold ``climb_rate_m_s``, or fly ``pitch_rad`` when that is None too)."""
+    climb_rate_m_s: float | None = None
     pitch_rad: float = 0.0
     throttle: float | None = None
     """Fixed throttle (None: hold ``airspeed_m_s``)."""
@@ -128,10 +134,14 @@ class Autopilot:
             return aileron, c.elevator, rudder, throttle
 
         # pitch
-        if c.altitude_m is not None:
+        if c.altitude_m is not None or c.climb_rate_m_s is not None:
             vs = -s.vel_ned_m_s[2]
-            vs_cmd = _clip(g.k_alt * (c.altitude_m - s.altitude_m), -g.vs_max_m_s, g.vs_max_m_s)
-            self._i_vs = _clip(self._i_vs + g.ki_vs * (vs_cmd - vs) * dt, -0.3, 0.3)
+            if c.altitude_m is not None:
+                vs_cmd = _clip(g.k_alt * (c.altitude_m - s.altitude_m), -g.vs_max_m_s, g.vs_max_m_s)
+            else:
+                vs_cmd = c.climb_rate_m_s
+            if abs(vs_cmd - vs) < 5.0:  # conditional integration: no wind-up during a climb or a push-over
+                self._i_vs = _clip(self._i_vs + g.ki_vs * (vs_cmd - vs) * dt, -0.1, 0.1)
             gamma_cmd = math.asin(_clip(vs_cmd / v, -0.5, 0.5))
             theta_cmd = gamma_cmd + s.alpha_rad * math.cos(s.roll_rad) + self._i_vs
         else:
@@ -144,11 +154,14 @@ class Autopilot:
         q_cmd = _clip(g.k_pitch * (theta_cmd - s.pitch_rad) * math.cos(phi) + q_turn, q_lo, q_hi)
         e_q = q_cmd - q
         self._i_pitch = _clip(self._i_pitch + g.ki_pitch * e_q * dt, -1.0, 1.0)
-        elevator = -_clip(g.kp_pitch * e_q + self._i_pitch, -1.0, 1.0)
+        # feed-forward of the load factor the commanded pitch rate needs, dn = V q / g
+        elevator = -_clip(g.kp_pitch * e_q + self._i_pitch + g.k_ff_n * v * q_cmd / G0, -1.0, 1.0)
 
-        # yaw: cancel sideslip
-        self._i_yaw = _clip(self._i_yaw + g.ki_yaw * s.beta_rad * dt, -g.rudder_limit, g.rudder_limit)
-        rudder = _clip(g.kp_yaw * s.beta_rad + self._i_yaw, -g.rudder_limit, g.rudder_limit)
+        # yaw: centre the ball (zero lateral specific force, what "coordinated" means to a pilot and to
+        # the accelerometer); -f_y / g has the sign of the sideslip it comes from
+        e_y = -s.specific_force_m_s2[1] / G0
+        self._i_yaw = _clip(self._i_yaw + g.ki_yaw * e_y * dt, -g.rudder_limit, g.rudder_limit)
+        rudder = _clip(g.kp_yaw * e_y + self._i_yaw, -g.rudder_limit, g.rudder_limit)
 
         # throttle
         if c.throttle is not None:

@@ -78,6 +78,11 @@ def _hold_here(state: FlightState, ctx: PhaseContext) -> Command:
     return Command(altitude_m=ctx.entry.altitude_m, airspeed_m_s=ctx.entry.airspeed_m_s)
 
 
+def _level(state: FlightState, ctx: PhaseContext) -> Command:
+    """Level flight at zero climb rate (no altitude to capture, so no overshoot) and the starting airspeed."""
+    return Command(climb_rate_m_s=0.0, airspeed_m_s=ctx.start.airspeed_m_s)
+
+
 def _split(duration: float, pre: float, post: float) -> tuple[float, float, float]:
     return pre * duration, (1.0 - pre - post) * duration, post * duration
 
@@ -98,37 +103,37 @@ def _turn(bank_deg: float) -> Callable[[str, float], Plan]:
 def _pullup(aircraft: str, duration: float) -> Plan:
     alt, v = CRUISE[aircraft]
     if aircraft == "f16":  # at 350 kt 5 g is a 12 deg/s pitch rate, and a 0-g push-over takes 7 s
-        v, n_max, theta, n_min = 350 * KT_TO_M_S, 5.0, math.radians(25), 0.0
+        v, n_max, theta, n_min = 350 * KT_TO_M_S, 5.5, math.radians(30), 0.0
     else:
         n_max, theta, n_min = 2.5, math.radians(20), 0.3
-    pre = 0.35 * duration
-    pull, push = 4.0, 8.0
+    pre = 0.3 * duration
+    pull, push = (4.0, 14.0) if aircraft == "f16" else (4.0, 10.0)
     post = max(duration - pre - pull - push, 5.0)
 
     def pull_cmd(s, c):
         return Command(pitch_rad=theta, n_max=n_max, n_min=n_min, throttle=1.0)
 
-    def push_cmd(s, c):
-        return Command(altitude_m=c.entry.altitude_m, airspeed_m_s=c.start.airspeed_m_s, n_min=n_min)
+    def push_cmd(s, c):  # back to level flight at n_min or more, then hold whatever altitude that leaves
+        return Command(climb_rate_m_s=0.0, airspeed_m_s=c.start.airspeed_m_s, n_min=n_min)
 
     return Plan(alt, v, [
         Phase("level", pre, _hold),
         Phase(f"pull-up {n_max:g} g", pull, pull_cmd, manoeuvre=True),
         Phase("push-over", push, push_cmd, manoeuvre=True),
-        Phase("level", post, _hold_here),
+        Phase("level", post, _level),
     ])
 
 
 def _accel(aircraft: str, duration: float) -> Plan:
     alt, v = CRUISE[aircraft]
-    v0 = (300 if aircraft == "f16" else 70) * KT_TO_M_S
-    pre, man, post = _split(duration, 0.2, 0.2)
+    v0 = (300 if aircraft == "f16" else 80) * KT_TO_M_S
+    pre, man, post = _split(duration, 0.2, 0.3)
 
     def full(s, c):
         return Command(altitude_m=c.start.altitude_m, throttle=1.0)
 
-    def idle(s, c):  # idle until back at the starting speed, then hold it
-        if s.airspeed_m_s > c.start.airspeed_m_s:
+    def idle(s, c):  # idle until nearly back at the starting speed, then hold it
+        if s.airspeed_m_s > c.start.airspeed_m_s + 3.0:
             return Command(altitude_m=c.start.altitude_m, throttle=0.0)
         return _hold(s, c)
 

@@ -49,7 +49,8 @@ def _fmt(x) -> str:
     return "  n/a" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:5.2f}"
 
 
-def print_scores(report: dict, stream=sys.stdout) -> None:
+def print_scores(report: dict, stream=None) -> None:
+    stream = stream if stream is not None else sys.stdout
     print(f"{report['scenario']} on {report['aircraft']}, IMU {report['imu']} at {report['rate_hz']:g} Hz: "
           f"load factor {report['load_factor_min']:.2f}..{report['load_factor_max']:.2f} g, "
           f"accelerometer-bias floor atan(b_a/g) = {report['accel_bias_floor_deg']:.2f} deg", file=stream)

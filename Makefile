@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 DEMO_IMU := flight_logs/broad/21_undisturbed_fast_combined.imu.csv.gz
 DEMO_REF := flight_logs/broad/21_undisturbed_fast_combined.reference.csv.gz
 
-.PHONY: demo test bench lint clean
+.PHONY: demo test bench bench-sim lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -22,6 +22,9 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,bench]'
 	$(PY) benchmarks/broad.py
+
+bench-sim: $(STAMP)
+	$(PY) benchmarks/sim_suite.py
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -51,20 +51,24 @@ def test_a_static_sensor_gives_its_tilt_through_each_adapter(name, roll_deg, pit
     assert math.degrees(pitch) == pytest.approx(pitch_deg, abs=0.05)
 
 
-@pytest.mark.parametrize("name", ["vqf", "fusion"])
-def test_a_rotating_sensor_is_followed_with_the_right_sign(name):
-    """Gyro sign check: roll at 20 deg/s for 2 s from level; the estimate must roll right, not left."""
-    pytest.importorskip({"vqf": "vqf", "fusion": "imufusion"}[name])
+@pytest.mark.parametrize("axis", [0, 1])
+@pytest.mark.parametrize("name", ["vqf", "fusion", "plain"])
+def test_a_rotating_sensor_is_followed_with_the_right_sign(name, axis):
+    """Gyro sign check: roll (or pitch) at 20 deg/s for 2 s from level; the estimate must turn the same way."""
+    if name != "plain":
+        pytest.importorskip({"vqf": "vqf", "fusion": "imufusion"}[name])
     n = int(4 * RATE)
     t = np.arange(1, n + 1) / RATE
-    p = np.where(t <= 2.0, math.radians(20.0), 0.0)
-    roll_true = np.cumsum(p) / RATE
-    q_true = quaternion.from_euler_array(roll_true, np.zeros(n), np.zeros(n))
+    rate = np.where(t <= 2.0, math.radians(20.0), 0.0)
+    angle = np.cumsum(rate) / RATE
+    zeros = np.zeros(n)
+    q_true = quaternion.from_euler_array(angle if axis == 0 else zeros, angle if axis == 1 else zeros, zeros)
     f = np.array([quaternion.rotate_earth_to_body(*qt, 0.0, 0.0, -G0) for qt in q_true])
-    w = np.column_stack([p, np.zeros(n), np.zeros(n)])
+    w = np.zeros((n, 3))
+    w[:, axis] = rate
     q = references.run_reference(name, t, w, f)
-    roll, _, _ = quaternion.to_euler_array(q)
-    assert math.degrees(roll[int(2.0 * RATE)]) == pytest.approx(40.0, abs=1.0)
+    est = quaternion.to_euler_array(q)[axis]
+    assert math.degrees(est[int(2.0 * RATE)]) == pytest.approx(40.0, abs=1.0)
 
 
 def test_missing_reference_packages_degrade_to_unavailable(monkeypatch):

@@ -56,6 +56,11 @@ class Gains:
 
 K_FF_C172 = 0.1
 K_FF_F16 = 0.12
+# A quirk of the JSBSim f16 model (jsbsim 1.3.3) the bench lives with: the aileron makes a normal
+# force. +0.2 aileron (roll right) drops the load factor to 0.72 g within 0.5 s at 450 kt, -0.2 raises
+# it to 1.28 g (other controls fixed); the truth stays kinematically consistent (f = C (dv/dt - g)),
+# so the f16's fast rolls come with brief -0.4..+2 g excursions. Elevator feed-forward cannot cancel
+# a direct force (tried: no effect), so it is left in.
 GAINS: dict[str, Gains] = {
     "c172x": Gains(k_bank=1.5, p_max_rad_s=math.radians(45), p_dot_max_rad_s2=math.radians(90),
                    kp_roll=1.2, ki_roll=1.0,

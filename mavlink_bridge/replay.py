@@ -1,4 +1,11 @@
-"""Run the estimator over a recorded IMU file (the CSV contract) and write the attitude.
+"""Run the estimator over a recorded flight log or IMU file and write the attitude and a report.
+
+Inputs: ArduPilot DataFlash .bin, MAVLink .tlog, PX4 .ulg (the format is read from the file), or the
+CSV contract. For a flight log the autopilot's own attitude is the reference: the summary gives the
+RMS and maximum roll, pitch and inclination difference from it, the time the accelerometer correction
+was gated off, vibration and clipping; --report DIR adds summary.md, summary.json and attitude.png.
+Several logs at once (gyrovert replay logs/*.bin --jobs 2) print one row per log.
+
 
 Input columns: t [s], gx,gy,gz [rad/s], ax,ay,az [m/s^2, body FRD, (0,0,-9.81) level at rest];
 optional mx,my,mz [gauss], airspeed [m/s], vn,ve,vd [m/s NED]. Output columns:
@@ -16,14 +23,22 @@ from pathlib import Path
 
 from .filter_options import add_filter_arguments, params_from_args
 
-HELP = "estimate attitude for every sample of an IMU CSV file"
+HELP = "estimate attitude for every sample of a flight log (.bin, .tlog, .ulg) or IMU CSV file"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("input", type=Path, help="IMU samples, CSV contract (.csv or .csv.gz)")
-    p.add_argument("-o", "--output", type=Path, help="attitude CSV to write (.csv or .csv.gz)")
+    p.add_argument("inputs", type=Path, nargs="+", metavar="LOG",
+                   help="flight log (.bin, .tlog, .ulg) or IMU samples in the CSV contract (.csv, .csv.gz)")
+    p.add_argument("-o", "--output", type=Path,
+                   help="attitude CSV to write (.csv or .csv.gz); with several logs, a folder for LOG.estimate.csv")
     p.add_argument("--reference", type=Path,
                    help="reference attitude CSV (t,qw,qx,qy,qz, optional scored) to score against")
+    p.add_argument("--report", type=Path, metavar="DIR",
+                   help="write summary.md, summary.json and attitude.png here (a subfolder per log with several)")
+    p.add_argument("--imu", type=int, default=0, metavar="N", help="IMU instance to read (0 = first; default 0)")
+    p.add_argument("--boot", type=int, metavar="K",
+                   help="for a telemetry log spanning several autopilot boots: which one (default: the longest)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N", help="logs replayed in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     add_filter_arguments(p)
 
@@ -60,12 +75,159 @@ def score_against_reference(t_s, q_est, accel_m_s2, t_ref, q_ref, scored) -> dic
     return out
 
 
+def _is_plain_csv(path: Path) -> bool:
+    from .logs import LogFormatError, detect_format
+
+    try:
+        return detect_format(path) == "csv"
+    except (LogFormatError, OSError):
+        return False
+
+
 def run(args: argparse.Namespace) -> int:
+    if len(args.inputs) > 1:
+        return _run_many(args)
+    if _is_plain_csv(args.inputs[0]) and args.report is None:
+        args.input = args.inputs[0]
+        return _run_csv(args)
+    return _run_log(args)
+
+
+def _write_output(path: Path, est) -> None:
+    from .csv_contract import write_estimate_csv
+
+    write_estimate_csv(path, est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
+        "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
+        "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1],
+        "bias_z": est.gyro_bias_rad_s[:, 2]})
+
+
+def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
+                reference: Path | None = None):
+    """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
+    from .csv_contract import read_attitude_csv
+    from .logs import LogFormatError, ReferenceAttitude, read_log
+    from .logs.report import replay_log, write_report
+
+    log = read_log(path, imu=imu, boot=boot)
+    if len(log.imu) == 0:
+        raise LogFormatError(f"{path}: no usable IMU sample ({log.counts.summary()})")
+    if reference is not None:
+        t_ref, q_ref, _, _ = read_attitude_csv(reference)
+        log.reference = ReferenceAttitude(t_ref, q_ref, f"{reference}")
+    r = replay_log(log, params)
+    if output is not None:
+        _write_output(output, r.estimate)
+        r.summary["output"] = str(output)
+    if report is not None:
+        paths = write_report(r, report)
+        r.summary["report"] = {k: str(v) for k, v in paths.items()}
+        paths["json"].write_text(json.dumps(r.summary, indent=2) + "\n")
+    return r.summary, r
+
+
+def _job(path: Path, params, imu, boot, output, report) -> dict:
+    """One log of a many-log run, in a worker process: errors become a row, never a crash."""
+    from .logs import LogFormatError
+
+    try:
+        return _replay_one(path, params, imu, boot, output, report)[0]
+    except (LogFormatError, OSError) as exc:
+        return {"log": str(path), "error": str(exc)}
+
+
+def _progress(done: int, total: int, name: str) -> None:
+    width = 30
+    filled = int(width * done / max(total, 1))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {name[:40]:<40}")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def _run_many(args: argparse.Namespace) -> int:
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    from .logs.report import summary_table
+
+    try:
+        params = params_from_args(args)
+    except ValueError as exc:
+        print(f"gyrovert replay: bad filter parameter: {exc}", file=sys.stderr)
+        return 2
+    if args.reference is not None:
+        print("gyrovert replay: --reference applies to one input only", file=sys.stderr)
+        return 2
+    if args.jobs < 1:
+        print(f"gyrovert replay: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
+        return 2
+    stems = {}
+    for p in args.inputs:
+        stem = p.name
+        stems[p] = stem if stem not in stems.values() else f"{p.parent.name}_{stem}"
+    if args.output is not None:
+        args.output.mkdir(parents=True, exist_ok=True)
+    jobs = [(p, params, args.imu, args.boot,
+             args.output / f"{stems[p]}.estimate.csv" if args.output else None,
+             args.report / stems[p] if args.report else None) for p in args.inputs]
+    summaries: dict[Path, dict] = {}
+    _progress(0, len(jobs), "")
+    if args.jobs == 1:
+        for j in jobs:
+            summaries[j[0]] = _job(*j)
+            _progress(len(summaries), len(jobs), j[0].name)
+    else:
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            futures = {pool.submit(_job, *j): j[0] for j in jobs}
+            for fut in as_completed(futures):
+                summaries[futures[fut]] = fut.result()
+                _progress(len(summaries), len(jobs), futures[fut].name)
+    ordered = [summaries[p] for p in args.inputs]
+    table = summary_table(ordered)
+    if args.report is not None:
+        args.report.mkdir(parents=True, exist_ok=True)
+        (args.report / "summary.md").write_text("# gyrovert replay: summary\n\n" + table)
+        (args.report / "summary.json").write_text(json.dumps(ordered, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(ordered))
+    else:
+        print(table, end="")
+    return 0 if all("error" not in s for s in ordered) else 1
+
+
+def _run_log(args: argparse.Namespace) -> int:
+    from .csv_contract import CsvContractError
+    from .logs import LogFormatError
+    from .logs.report import markdown_summary
+
+    try:
+        params = params_from_args(args)
+    except ValueError as exc:
+        print(f"gyrovert replay: bad filter parameter: {exc}", file=sys.stderr)
+        return 2
+    path = args.inputs[0]
+    try:
+        summary, _ = _replay_one(path, params, args.imu, args.boot, args.output, args.report, args.reference)
+    except (LogFormatError, CsvContractError, OSError) as exc:
+        print(f"gyrovert replay: {exc}", file=sys.stderr)
+        return 1 if isinstance(exc, LogFormatError) else 2
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(markdown_summary(summary), end="")
+    if args.output:
+        print(f"\nwrote {args.output}")
+    if args.report:
+        print(f"report: {', '.join(summary['report'].values())}")
+    return 0
+
+
+def _run_csv(args: argparse.Namespace) -> int:
     import numpy as np
 
     from estimator import estimate
 
-    from .csv_contract import CsvContractError, read_attitude_csv, read_imu_csv, write_estimate_csv
+    from .csv_contract import CsvContractError, read_attitude_csv, read_imu_csv
 
     try:
         params = params_from_args(args)
@@ -84,10 +246,7 @@ def run(args: argparse.Namespace) -> int:
 
     est = estimate(table.t_s, table.gyro_rad_s, table.accel_m_s2, params)
     if args.output:
-        write_estimate_csv(args.output, est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
-            "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
-            "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1],
-            "bias_z": est.gyro_bias_rad_s[:, 2]})
+        _write_output(args.output, est)
 
     duration = float(table.t_s[-1] - table.t_s[0])
     summary = {

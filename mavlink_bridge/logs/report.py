@@ -1,0 +1,261 @@
+"""One log replayed: the estimate, its comparison with the autopilot, and the report files.
+
+:func:`replay_log` runs the estimator over a :class:`LogRead` (passing the log's airspeed and NED
+velocity as aiding when the estimator accepts them) and summarises: RMS and maximum roll, pitch and
+inclination difference from the autopilot's attitude, the same for accelerometer-only tilt, time with
+the accelerometer correction off (gated), vibration and clipping. :func:`write_report` writes
+``summary.json``, ``summary.md`` and ``attitude.png`` into a folder.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .common import LogRead
+from .compare import difference_series, interpolate_quaternions, summarise_differences, vibration_summary
+
+__all__ = ["Replay", "replay_log", "write_report", "markdown_summary", "summary_table"]
+
+
+@dataclass
+class Replay:
+    log: LogRead
+    estimate: object
+    """The estimator's :class:`~estimator.Estimate`."""
+    q_accel: np.ndarray
+    """(N, 4) accelerometer-only tilt (heading 0), per IMU sample."""
+    gated: np.ndarray
+    """(N,) True where the accelerometer correction was not applied."""
+    diff: dict[str, np.ndarray] | None
+    diff_accel: dict[str, np.ndarray] | None
+    t_ref_matched: np.ndarray | None
+    summary: dict
+
+
+def _aiding_kwargs(log: LogRead) -> tuple[dict, list[str]]:
+    """The aiding keywords :func:`estimator.estimate` accepts (it gains them as the accuracy work lands)."""
+    from estimator import estimate
+
+    accepted = inspect.signature(estimate).parameters
+    kwargs, used = {}, []
+    for key, values in (("airspeed_m_s", log.imu.airspeed_m_s), ("vel_ned_m_s", log.imu.vel_ned_m_s)):
+        if values is not None and np.isfinite(values).any():
+            if key in accepted:
+                kwargs[key] = values
+                used.append(key)
+    return kwargs, used
+
+
+def _gated_mask(status: np.ndarray) -> np.ndarray:
+    from estimator import Status
+
+    used = (status & Status.ACCEL_USED) > 0
+    initialised = (status & Status.INITIALISED) > 0
+    reset = (status & Status.RESET) > 0
+    return initialised & ~used & ~reset
+
+
+def _finite_or_none(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _finite_or_none(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_finite_or_none(v) for v in x]
+    return x
+
+
+def replay_log(log: LogRead, params=None) -> Replay:
+    from estimator import FilterParams, accel_tilt_array, estimate, quaternion
+
+    params = params if params is not None else FilterParams()
+    t = log.imu.t_s
+    kwargs, aiding_used = _aiding_kwargs(log)
+    est = estimate(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, **kwargs)
+    roll_a, pitch_a = accel_tilt_array(log.imu.accel_m_s2)
+    q_acc = quaternion.from_euler_array(roll_a, pitch_a, np.zeros_like(roll_a))
+    gated = _gated_mask(est.status)
+    dt = np.diff(t, prepend=t[0]) if len(t) else np.zeros(0)
+    dt = np.where((dt > 0) & (dt <= params.max_gap_s), dt, 0.0)
+    summary: dict = {
+        "log": log.path,
+        "format": log.format,
+        "autopilot": log.autopilot,
+        "imu": log.imu_source,
+        "imu_instances": log.imu_instances,
+        "samples": len(t),
+        "imu_rate_hz": log.imu_rate_hz,
+        "duration_s": log.duration_s,
+        "t_first_s": float(t[0]) if len(t) else None,
+        "read": log.counts.records,
+        "skipped": log.counts.skipped,
+        "notes": log.counts.notes,
+        "tau_s": params.resolved_tau_s,
+        "aiding_available": [k for k, v in (("airspeed_m_s", log.imu.airspeed_m_s), ("vel_ned_m_s", log.imu.vel_ned_m_s))
+                             if v is not None and np.isfinite(v).any()],
+        "aiding_used": aiding_used,
+        "filter_samples_skipped": est.final_state.samples_skipped,
+        "filter_resets": est.final_state.resets,
+        "gated_s": float(np.sum(dt[gated])),
+        "gated_fraction": float(np.sum(dt[gated]) / max(np.sum(dt), 1e-12)),
+        "final_gyro_bias_rad_s": [float(v) for v in est.gyro_bias_rad_s[-1]] if len(t) else None,
+    }
+    summary.update(vibration_summary(t, log.imu.accel_m_s2, log.vibration))
+    diff = diff_acc = t_matched = None
+    ref = log.reference
+    if ref is not None and len(ref):
+        max_step = max(2.5 / log.imu_rate_hz if math.isfinite(log.imu_rate_hz) else 0.5, 0.05)
+        q_at, valid = interpolate_quaternions(t, est.q, ref.t_s, max_step_s=max(max_step, params.max_gap_s))
+        q_acc_at, valid_a = interpolate_quaternions(t, q_acc, ref.t_s, max_step_s=max(max_step, params.max_gap_s))
+        valid &= valid_a & np.all(np.isfinite(ref.q), axis=1)
+        diff = difference_series(q_at[valid], ref.q[valid])
+        diff_acc = difference_series(q_acc_at[valid], ref.q[valid])
+        t_matched = ref.t_s[valid]
+        summary["reference"] = ref.source
+        summary["reference_samples_compared"] = int(valid.sum())
+        summary["difference"] = summarise_differences(diff)
+        summary["difference_accel_only"] = summarise_differences(diff_acc)
+        for name, alt in log.alternatives.items():
+            qa, va = interpolate_quaternions(alt.t_s, alt.q, ref.t_s, max_step_s=1.0)
+            va &= np.all(np.isfinite(ref.q), axis=1)
+            summary.setdefault("reference_vs_alternatives", {})[name] = summarise_differences(
+                difference_series(qa[va], ref.q[va]))
+    else:
+        summary["reference"] = None
+    return Replay(log, est, q_acc, gated, diff, diff_acc, t_matched, _finite_or_none(summary))
+
+
+def markdown_summary(s: dict) -> str:
+    lines = [f"# gyrovert replay: {Path(s['log']).name}", "",
+             f"- log: `{s['log']}` ({s['format']}, {s['autopilot']})",
+             f"- IMU: {s['imu']}; {s['samples']} samples at {s['imu_rate_hz'] or float('nan'):.1f} Hz over "
+             f"{s['duration_s']:.1f} s (instances in the log: {s['imu_instances']})",
+             f"- filter: tau = {s['tau_s']:.3g} s; aiding used: {', '.join(s['aiding_used']) or 'none'} "
+             f"(in the log: {', '.join(s['aiding_available']) or 'none'})",
+             f"- accelerometer correction off (gated): {s['gated_s']:.1f} s ({100 * s['gated_fraction']:.1f} %)",
+             f"- filter skipped {s['filter_samples_skipped']} samples, {s['filter_resets']} resets",
+             f"- read: {', '.join(f'{n} {k}' for k, n in s['read'].items())}"]
+    if s["skipped"]:
+        lines.append(f"- skipped: {', '.join(f'{n} {k}' for k, n in s['skipped'].items())}")
+    for note in s["notes"]:
+        lines.append(f"- note: {note}")
+    vib = s.get("vibration_rms_m_s2")
+    if vib:
+        lines.append(f"- vibration (own, from the logged samples): RMS {vib[0]:.2f}, {vib[1]:.2f}, {vib[2]:.2f} m/s^2 "
+                     f"(x, y, z); samples at the 16 g rail: {s['clipped_samples']}")
+    if "autopilot_vibration_max_m_s2" in s:
+        v = s["autopilot_vibration_max_m_s2"]
+        m = s["autopilot_vibration_mean_m_s2"]
+        lines.append(f"- vibration (autopilot): mean {m[0]:.1f}, {m[1]:.1f}, {m[2]:.1f}, max {v[0]:.1f}, {v[1]:.1f}, "
+                     f"{v[2]:.1f} m/s^2; clipping events {s['autopilot_clip_events']}")
+    if s.get("reference"):
+        d, a = s["difference"], s["difference_accel_only"]
+        lines += ["", f"## Difference from the autopilot's attitude ({s['reference']}, "
+                      f"{s['reference_samples_compared']} samples)", "",
+                  "| estimate | roll RMS [deg] | roll max | pitch RMS | pitch max | inclination RMS | inclination max |",
+                  "|---|---:|---:|---:|---:|---:|---:|"]
+
+        def row(label, x):
+            return (f"| {label} | {x['roll_rms_deg']:.2f} | {x['roll_max_deg']:.2f} | {x['pitch_rms_deg']:.2f} | "
+                    f"{x['pitch_max_deg']:.2f} | {x['inclination_rms_deg']:.2f} | {x['inclination_max_deg']:.2f} |")
+
+        lines += [row("gyrovert", d), row("accelerometer only", a)]
+        for name, x in (s.get("reference_vs_alternatives") or {}).items():
+            lines.append(row(f"{name} (the log's own)", x))
+    else:
+        lines += ["", "No reference attitude in this log."]
+    return "\n".join(lines) + "\n"
+
+
+def _plot(r: Replay, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from estimator.quaternion import to_euler_array
+
+    e, log = r.estimate, r.log
+    t0 = log.imu.t_s[0] if len(log.imu) else 0.0
+    t = log.imu.t_s - t0
+    roll_a, pitch_a, _ = to_euler_array(r.q_accel)
+    fig, ax = plt.subplots(5, 1, figsize=(12, 13), sharex=True,
+                           gridspec_kw={"height_ratios": [3, 3, 2, 1.5, 2]})
+    ref = log.reference
+    if ref is not None and len(ref):
+        rr, rp, _ = to_euler_array(ref.q)
+    for k, (name, est_v, acc_v) in enumerate((("roll", e.roll_rad, roll_a), ("pitch", e.pitch_rad, pitch_a))):
+        ax[k].plot(t, np.degrees(acc_v), color="0.75", lw=0.6, label="accelerometer only")
+        if ref is not None and len(ref):
+            ax[k].plot(ref.t_s - t0, np.degrees(rr if k == 0 else rp), color="C1", lw=1.2,
+                       label=f"autopilot ({ref.source.split(':')[0]})")
+        ax[k].plot(t, np.degrees(est_v), color="C0", lw=0.9, label="gyrovert")
+        ax[k].set_ylabel(f"{name} [deg]")
+        ax[k].legend(loc="upper right", fontsize=8)
+        ax[k].grid(alpha=0.3)
+    if r.diff is not None:
+        for key, c in (("roll_deg", "C0"), ("pitch_deg", "C2"), ("inclination_deg", "k")):
+            ax[2].plot(r.t_ref_matched - t0, r.diff[key], color=c, lw=0.8, label=key.replace("_deg", ""))
+        ax[2].legend(loc="upper right", fontsize=8)
+    ax[2].set_ylabel("gyrovert - autopilot [deg]")
+    ax[2].grid(alpha=0.3)
+    ax[3].plot(t, e.accel_weight, color="C4", lw=0.7, label="accel weight 1 - k")
+    ax[3].fill_between(t, 0, 1, where=r.gated, color="C3", alpha=0.25, step="mid",
+                       transform=ax[3].get_xaxis_transform(), label="gated (accel not used)")
+    ax[3].set_ylabel("accel weight")
+    ax[3].legend(loc="upper right", fontsize=8)
+    ax[3].grid(alpha=0.3)
+    for k, c in enumerate("xyz"):
+        ax[4].plot(t, np.degrees(e.gyro_bias_rad_s[:, k]), lw=0.9, label=f"bias {c}")
+    ax[4].set_ylabel("gyro bias [deg/s]")
+    ax[4].set_xlabel(f"time since the first IMU sample [s] (log time {t0:.1f} s since boot)")
+    ax[4].legend(loc="upper right", fontsize=8)
+    ax[4].grid(alpha=0.3)
+    s = r.summary
+    title = f"{Path(log.path).name}: {log.autopilot}, {s['samples']} samples at {s['imu_rate_hz'] or 0:.0f} Hz"
+    if s.get("difference"):
+        d = s["difference"]
+        title += (f"\nvs autopilot: roll RMS {d['roll_rms_deg']:.2f} deg, pitch RMS {d['pitch_rms_deg']:.2f} deg, "
+                  f"inclination RMS {d['inclination_rms_deg']:.2f} deg")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def write_report(r: Replay, folder: str | Path) -> dict[str, Path]:
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = {"json": folder / "summary.json", "markdown": folder / "summary.md", "png": folder / "attitude.png"}
+    paths["json"].write_text(json.dumps(r.summary, indent=2) + "\n")
+    paths["markdown"].write_text(markdown_summary(r.summary))
+    _plot(r, paths["png"])
+    return paths
+
+
+def summary_table(summaries: list[dict]) -> str:
+    """One Markdown row per log: the differences from the autopilot, gating, vibration."""
+    lines = ["| log | autopilot | IMU rate [Hz] | duration [s] | roll RMS [deg] | pitch RMS [deg] | "
+             "inclination RMS [deg] | inclination max [deg] | gated [%] | clip events | error |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for s in summaries:
+        if "error" in s:
+            lines.append(f"| {Path(s['log']).name} | | | | | | | | | | {s['error']} |")
+            continue
+        d = s.get("difference") or {}
+
+        def f(key, d=d):
+            v = d.get(key)
+            return f"{v:.2f}" if v is not None else "-"
+
+        lines.append(f"| {Path(s['log']).name} | {s['autopilot']} | {s['imu_rate_hz'] or 0:.1f} | {s['duration_s']:.1f} | "
+                     f"{f('roll_rms_deg')} | {f('pitch_rms_deg')} | {f('inclination_rms_deg')} | "
+                     f"{f('inclination_max_deg')} | {100 * s['gated_fraction']:.1f} | "
+                     f"{s.get('autopilot_clip_events', s.get('clipped_samples', 0))} | |")
+    return "\n".join(lines) + "\n"

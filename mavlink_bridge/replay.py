@@ -46,30 +46,36 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def score_against_reference(t_s, q_est, accel_m_s2, t_ref, q_ref, scored) -> dict:
     """Inclination RMSE / max (deg) of the estimate and of accelerometer-only tilt against a reference.
 
-    Reference rows are matched to estimate rows by timestamp (within 1 us); only matched rows where
-    the reference is finite (and ``scored``, when given) count.
+    The estimate is taken at each reference time: exactly where the times coincide (within 1 us,
+    a reference sampled with the IMU, as BROAD's), else interpolated between the two IMU samples around
+    it (a reference at its own rate, as an autopilot's). Only reference rows that are finite (and
+    ``scored``, when given) and inside the estimate's time span count.
     """
     import numpy as np
 
     from estimator import accel_tilt_array, metrics, quaternion
 
-    idx = np.searchsorted(t_ref, t_s)
-    idx = np.clip(idx, 0, max(len(t_ref) - 1, 0))
-    if len(t_ref) == 0:
-        matched = np.zeros(len(t_s), bool)
-    else:
-        left = np.clip(idx - 1, 0, len(t_ref) - 1)
-        closer_left = np.abs(t_ref[left] - t_s) < np.abs(t_ref[idx] - t_s)
-        idx = np.where(closer_left, left, idx)
-        matched = np.abs(t_ref[idx] - t_s) <= 1e-6
-    mask = matched & np.all(np.isfinite(q_ref[idx]), axis=1)
-    if scored is not None:
-        mask &= scored[idx]
+    from .logs.compare import interpolate_quaternions
+
+    t_s = np.asarray(t_s, float)
+    t_ref = np.asarray(t_ref, float)
     roll_a, pitch_a = accel_tilt_array(accel_m_s2)
     q_acc = quaternion.from_euler_array(roll_a, pitch_a, np.zeros_like(roll_a))
+    q_at, valid = interpolate_quaternions(t_s, q_est, t_ref)
+    q_acc_at, _ = interpolate_quaternions(t_s, q_acc, t_ref)
+    if len(t_s) and len(t_ref):  # exact matches, also at the very ends of the record
+        idx = np.clip(np.searchsorted(t_s, t_ref), 0, len(t_s) - 1)
+        left = np.clip(idx - 1, 0, len(t_s) - 1)
+        idx = np.where(np.abs(t_s[left] - t_ref) < np.abs(t_s[idx] - t_ref), left, idx)
+        exact = np.abs(t_s[idx] - t_ref) <= 1e-6
+        q_at[exact], q_acc_at[exact] = q_est[idx[exact]], q_acc[idx[exact]]
+        valid |= exact
+    mask = valid & np.all(np.isfinite(q_ref), axis=1)
+    if scored is not None:
+        mask &= scored
     out = {"samples_scored": int(mask.sum())}
-    for name, q in (("gyrovert", q_est), ("accel_only", q_acc)):
-        err = np.degrees(metrics.inclination_error_rad(q[mask], q_ref[idx][mask]))
+    for name, q in (("gyrovert", q_at), ("accel_only", q_acc_at)):
+        err = np.degrees(metrics.inclination_error_rad(q[mask], q_ref[mask]))
         out[name] = {"inclination_rmse_deg": metrics.rmse(err),
                      "inclination_max_deg": float(err.max()) if err.size else float("nan")}
     return out

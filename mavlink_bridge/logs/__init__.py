@@ -79,8 +79,11 @@ def read_log(path: str | Path, imu: int = 0, boot: int | None = None) -> LogRead
         return read_csv_log(path, imu)
     except LogFormatError:
         raise
-    except ValueError as exc:  # e.g. the CSV contract's errors
-        raise LogFormatError(str(exc)) from exc
+    except ValueError as exc:  # e.g. the CSV contract's errors (they name the file)
+        msg = str(exc)
+        raise LogFormatError(msg if str(path) in msg else f"{path}: {msg}") from exc
+    except (KeyError, IndexError, TypeError) as exc:  # damage no check above foresaw: still no traceback
+        raise LogFormatError(f"{path}: damaged {fmt} log, cannot be read: {type(exc).__name__}: {exc}") from exc
     except OSError as exc:
         raise LogFormatError(f"{path}: cannot read: {exc.strerror or exc}") from exc
 

@@ -228,7 +228,28 @@ def _imu_instances(df: DataFlash) -> list[int]:
     return [i for i, name in enumerate(("IMU", "IMU2", "IMU3")) if df.has(name)]
 
 
+def _require(df: DataFlash, name: str, columns: tuple[str, ...], path) -> None:
+    f = df.by_name[name]
+    missing = [c for c in columns if c not in f.columns]
+    if missing or not ("TimeUS" in f.columns or "TimeMS" in f.columns):
+        raise LogFormatError(f"{path}: the FMT record of {name} lacks column(s) "
+                             f"{', '.join(missing) or 'TimeUS'} (columns: {','.join(f.columns)}): a damaged "
+                             f"FMT record or an unknown log layout")
+
+
+def _usable(df: DataFlash, name: str, columns: tuple[str, ...]) -> bool:
+    f = df.by_name.get(name)
+    if f is None or f.type not in df.offsets:
+        return False
+    if not all(c in f.columns for c in columns) or not ("TimeUS" in f.columns or "TimeMS" in f.columns):
+        df.counts.skip(f"{name} records (FMT lacks the columns gyrovert needs)", len(df.offsets[f.type]))
+        return False
+    return True
+
+
 def _euler_reference(df: DataFlash, name: str, source: str) -> ReferenceAttitude | None:
+    if not _usable(df, name, ("Roll", "Pitch", "Yaw")):
+        return None
     recs = df.records(name)
     if recs is None or not len(recs):
         return None
@@ -239,8 +260,10 @@ def _euler_reference(df: DataFlash, name: str, source: str) -> ReferenceAttitude
 
 
 def _quat_reference(df: DataFlash, name: str, source: str, core: int | None = None) -> ReferenceAttitude | None:
+    if not _usable(df, name, ("Q1", "Q2", "Q3", "Q4")):
+        return None
     recs = df.records(name)
-    if recs is None or not len(recs) or "Q1" not in recs.dtype.names:
+    if recs is None or not len(recs):
         return None
     if core is not None and "C" in recs.dtype.names:
         recs = recs[recs["C"] == core]
@@ -255,6 +278,8 @@ def _quat_reference(df: DataFlash, name: str, source: str, core: int | None = No
 
 
 def _vibration(df: DataFlash) -> Vibration | None:
+    if not _usable(df, "VIBE", ("VibeX", "VibeY", "VibeZ")):
+        return None
     recs = df.records("VIBE")
     if recs is None or not len(recs):
         return None
@@ -285,6 +310,7 @@ def read_dataflash(path: str | Path, imu: int = 0, data: bytes | None = None) ->
         raise LogFormatError(f"{path}: no IMU records for instance {imu} (instances in this log: "
                              f"{instances or 'none'}; {counts.summary()})")
     imu_name, recs = got
+    _require(df, imu_name, ("GyrX", "GyrY", "GyrZ", "AccX", "AccY", "AccZ"), path)
     t = df.time_s(imu_name, recs)
     gyro = np.column_stack([df.column(imu_name, recs, c) for c in ("GyrX", "GyrY", "GyrZ")])
     accel = np.column_stack([df.column(imu_name, recs, c) for c in ("AccX", "AccY", "AccZ")])
@@ -318,14 +344,14 @@ def read_dataflash(path: str | Path, imu: int = 0, data: bytes | None = None) ->
         name, g = gps
         fix = g["Status"] >= 3 if "Status" in g.dtype.names else np.ones(len(g), bool)
         g = g[fix]
-        if len(g) and all(c in g.dtype.names for c in ("Spd", "GCrs", "VZ")):
+        if len(g) and _usable(df, name, ("Spd", "GCrs", "VZ")):
             spd = df.column(name, g, "Spd")
             crs = np.radians(df.column(name, g, "GCrs"))
             v = np.column_stack([spd * np.cos(crs), spd * np.sin(crs), df.column(name, g, "VZ")])
             vel = place_aiding(t, df.time_s(name, g), v)
             counts.records["GPS (3-D fix)"] = len(g)
     arsp = _instance(df, "ARSP", 0)
-    if arsp is not None:
+    if arsp is not None and _usable(df, arsp[0], ("Airspeed",)):
         name, a = arsp
         airspeed = place_aiding(t, df.time_s(name, a), df.column(name, a, "Airspeed"))
         counts.records[name] = len(a)

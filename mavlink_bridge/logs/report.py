@@ -97,7 +97,8 @@ def replay_log(log: LogRead, params=None) -> Replay:
         "skipped": log.counts.skipped,
         "notes": log.counts.notes,
         "tau_s": params.resolved_tau_s,
-        "aiding_available": [k for k, v in (("airspeed_m_s", log.imu.airspeed_m_s), ("vel_ned_m_s", log.imu.vel_ned_m_s))
+        "aiding_available": [k for k, v in (("airspeed_m_s", log.imu.airspeed_m_s),
+                                            ("vel_ned_m_s", log.imu.vel_ned_m_s))
                              if v is not None and np.isfinite(v).any()],
         "aiding_used": aiding_used,
         "filter_samples_skipped": est.final_state.samples_skipped,
@@ -158,7 +159,8 @@ def markdown_summary(s: dict) -> str:
         d, a = s["difference"], s["difference_accel_only"]
         lines += ["", f"## Difference from the autopilot's attitude ({s['reference']}, "
                       f"{s['reference_samples_compared']} samples)", "",
-                  "| estimate | roll RMS [deg] | roll max | pitch RMS | pitch max | inclination RMS | inclination max |",
+                  "| estimate | roll RMS [deg] | roll max | pitch RMS | pitch max | inclination RMS "
+                  "| inclination max |",
                   "|---|---:|---:|---:|---:|---:|---:|"]
 
         def row(label, x):
@@ -254,7 +256,8 @@ def summary_table(summaries: list[dict]) -> str:
             v = d.get(key)
             return f"{v:.2f}" if v is not None else "-"
 
-        lines.append(f"| {Path(s['log']).name} | {s['autopilot']} | {s['imu_rate_hz'] or 0:.1f} | {s['duration_s']:.1f} | "
+        lines.append(f"| {Path(s['log']).name} | {s['autopilot']} | {s['imu_rate_hz'] or 0:.1f} | "
+                     f"{s['duration_s']:.1f} | "
                      f"{f('roll_rms_deg')} | {f('pitch_rms_deg')} | {f('inclination_rms_deg')} | "
                      f"{f('inclination_max_deg')} | {100 * s['gated_fraction']:.1f} | "
                      f"{s.get('autopilot_clip_events', s.get('clipped_samples', 0))} | |")

@@ -15,6 +15,7 @@ ArduPilot >= 4.1 logs one ``IMU`` type with an instance column ``I``; older logs
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -59,11 +60,15 @@ class MessageFormat:
 
     @property
     def dtype(self) -> np.dtype:
-        names = list(self.columns)
-        return np.dtype({"names": names, "formats": [FORMAT_CHARS[c][0] for c in self.format]})
+        return _dtype(self.format, self.columns)
 
     def multiplier(self, column: str) -> float | None:
         return FORMAT_CHARS[self.format[self.columns.index(column)]][1]
+
+
+@functools.lru_cache(maxsize=4096)
+def _dtype(fmt: str, columns: tuple[str, ...]) -> np.dtype:
+    return np.dtype({"names": list(columns), "formats": [FORMAT_CHARS[c][0] for c in fmt]})
 
 
 def looks_like_dataflash(head: bytes) -> bool:
@@ -140,9 +145,14 @@ class DataFlash:
             return
         rec = self.buf[fmt_pos[:, None] + np.arange(3, FMT_LEN)].copy().view(
             np.dtype([("type", "u1"), ("length", "u1"), ("name", "S4"), ("format", "S16"), ("columns", "S64")]))
-        for r in rec.reshape(-1):
-            t, length = int(r["type"]), int(r["length"])
-            name, fmt, cols = _decode_str(r["name"]), _decode_str(r["format"]), _decode_str(r["columns"])
+        rec = rec.reshape(-1)
+        for t, length, name_b, fmt_b, cols_b in zip(rec["type"].tolist(), rec["length"].tolist(), rec["name"].tolist(),
+                                                    rec["format"].tolist(), rec["columns"].tolist(), strict=True):
+            if t in self.formats:  # the usual case: the same FMT written again; a redefinition is noted below
+                f0 = self.formats[t]
+                if f0.length == length and f0.format == _decode_str(fmt_b):
+                    continue
+            name, fmt, cols = _decode_str(name_b), _decode_str(fmt_b), _decode_str(cols_b)
             columns = tuple(cols.split(",")) if cols else ()
             ok = (name.isprintable() and name and fmt and all(c in FORMAT_CHARS for c in fmt)
                   and len(columns) == len(fmt) and len(set(columns)) == len(columns))
@@ -190,12 +200,13 @@ class DataFlash:
             return records["TimeMS"].astype(float) * 1e-3
         raise LogFormatError(f"DataFlash message {name} has no TimeUS or TimeMS column")
 
-    def parameters(self) -> dict[str, float]:
-        """The PARM records: name -> last logged value."""
+    def parameter(self, name: str, default: float = 0.0) -> float:
+        """The last logged value of parameter ``name`` (PARM records), or ``default``."""
         recs = self.records("PARM")
         if recs is None or "Name" not in recs.dtype.names or "Value" not in recs.dtype.names:
-            return {}
-        return {_decode_str(n): float(v) for n, v in zip(recs["Name"], recs["Value"], strict=True)}
+            return default
+        hit = np.flatnonzero(recs["Name"] == name.encode())
+        return float(recs["Value"][hit[-1]]) if len(hit) else default
 
     def messages_text(self) -> list[str]:
         recs = self.records("MSG")
@@ -318,8 +329,7 @@ def read_dataflash(path: str | Path, imu: int = 0, data: bytes | None = None) ->
     t, gyro, accel = clean_imu(t, gyro, accel, counts)
 
     alternatives: dict[str, ReferenceAttitude] = {}
-    params = df.parameters()
-    trim_x, trim_y = params.get("AHRS_TRIM_X", 0.0), params.get("AHRS_TRIM_Y", 0.0)
+    trim_x, trim_y = df.parameter("AHRS_TRIM_X"), df.parameter("AHRS_TRIM_Y")
     trim_note = (f", AHRS_TRIM ({np.degrees(trim_x):.2f}, {np.degrees(trim_y):.2f}) deg taken out"
                  if trim_x or trim_y else "")
     att = _euler_reference(df, "ATT", f"ATT: the active EKF's attitude (deg){trim_note}")

@@ -96,6 +96,8 @@ class MavlinkFrames:
         self.counts = counts if counts is not None else ReadCounts()
         self.classes = {n: _message_class(n) for n in names}
         self._by_id = {c.id: n for n, c in self.classes.items()}
+        self._wanted_low = np.zeros(256, bool)
+        self._wanted_low[[i & 0xFF for i in self._by_id]] = True
         self.frames: dict[str, np.ndarray] = {}
         """name -> structured array of decoded payloads (fields as in pymavlink)."""
         self.positions: dict[str, np.ndarray] = {}
@@ -108,7 +110,14 @@ class MavlinkFrames:
         for magic, hdr in ((0xFE, 6), (0xFD, 10)):
             if n < hdr + 2:
                 continue
-            pos = np.flatnonzero(buf[: n - hdr - 1] == magic)
+            pos = np.flatnonzero(buf[8: n - hdr - 1] == magic) + 8
+            # only the message ids wanted (one table look-up; MAVLink 2's low id byte first), and a
+            # tlog frame follows its 8-byte big-endian receive time in us: the top two bytes of a
+            # time between 2000 and 2100 are 0x0003..0x000e, which rules out most magic bytes that
+            # are payload (and keeps the checksum work small)
+            pos = pos[self._wanted_low[buf[pos + (5 if magic == 0xFE else 7)]]]
+            top = (buf[pos - 8].astype(np.int64) << 8) | buf[pos - 7]
+            pos = pos[(top >= 3) & (top <= 15)]
             if not len(pos):
                 continue
             plen = buf[pos + 1].astype(np.int64)
@@ -161,22 +170,8 @@ class MavlinkFrames:
             self.positions[name] = p[order]
             self.frames[name] = payload[order][:, : dt.itemsize].copy().view(dt).reshape(-1)
             self.counts.records[name] = len(p)
-        self._count_corrupt(failed)
-
-    def _count_corrupt(self, failed: list[tuple[str, np.ndarray]]) -> None:
-        """A candidate failing its checksum is mostly a payload byte that happens to equal the magic
-        byte; it is a corrupt frame when the 8 bytes before it are a receive time within the log's
-        span (an hour either side), which a random payload almost never is."""
-        if not self.positions:
-            return
-        t_good = np.concatenate([self._rx_time(p) for p in self.positions.values()])
-        t_good = t_good[np.isfinite(t_good)]
-        if not len(t_good):
-            return
-        lo, hi = t_good.min() - 3600.0, t_good.max() + 3600.0
         for name, p in failed:
-            t = self._rx_time(p)
-            self.counts.skip(f"corrupt {name} frames (checksum)", int(((t >= lo) & (t <= hi)).sum()))
+            self.counts.skip(f"corrupt {name} frames (checksum)", len(p))
 
     def receive_time_s(self, name: str) -> np.ndarray:
         """The tlog's own receive timestamp of each frame (s since 1970), from the 8 bytes before it."""

@@ -5,9 +5,8 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from test_cli import run
-
 from conftest import ROOT
+from test_cli import run
 
 LOGS = ROOT / "flight_logs"
 HEXA = LOGS / "ardupilot" / "arducopter_hexa_gentle.bin"

@@ -6,7 +6,7 @@ Frames: body FRD, earth NED; quaternions Hamilton ``[w, x, y, z]``, body -> NED;
 """
 
 from . import metrics, quaternion, tuning
-from .batch import Estimate, estimate
+from .batch import Estimate, estimate, estimate_offline
 from .complementary import ComplementaryFilter
 from .constants import STANDARD_GRAVITY_M_S2
 from .params import DEFAULT_TAU_S, FilterParams
@@ -30,6 +30,7 @@ __all__ = [
     "accel_tilt_array",
     "accel_tilt_sigma_rad",
     "estimate",
+    "estimate_offline",
     "metrics",
     "quaternion",
     "tuning",

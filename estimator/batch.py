@@ -1,18 +1,19 @@
-"""The batch form: the same kernel as the streaming filter, looped over numpy arrays."""
+"""The batch forms: the same kernel as the streaming filter, looped over numpy arrays, and the acausal
+(offline) estimate built from a forward and a backward pass of it."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from . import kernel as K
 from .complementary import coefficients, initial_state_vector, state_from_vector, state_to_vector
 from .params import FilterParams
-from .quaternion import to_euler_array
+from .quaternion import conjugate_array, multiply_array, rotate_array, to_euler_array
 from .types import FilterState
 
-__all__ = ["Estimate", "estimate"]
+__all__ = ["Estimate", "estimate", "estimate_offline"]
 
 
 @dataclass(frozen=True)
@@ -33,11 +34,20 @@ class Estimate:
     tilt_error_rad: np.ndarray
     gyro_bias_rad_s: np.ndarray
     """(N, 3)."""
+    tau_s: np.ndarray
+    """(N,) time constant of the accelerometer low-pass at each sample."""
     predicted_tilt_sigma_rad: float
     final_state: FilterState
 
     def __len__(self) -> int:
         return len(self.t_s)
+
+    @property
+    def gated(self) -> np.ndarray:
+        """(N,) bool: the gate was closed (gyro only)."""
+        from .types import Status
+
+        return (self.status & Status.GATED) > 0
 
 
 def _as_columns(name: str, values, n: int, width: int) -> np.ndarray:
@@ -49,26 +59,31 @@ def _as_columns(name: str, values, n: int, width: int) -> np.ndarray:
 
 
 def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
-             initial_state: FilterState | None = None) -> Estimate:
+             initial_state: FilterState | None = None, *, airspeed_m_s=None, vel_ned_m_s=None) -> Estimate:
     """Run the filter over a whole record; the same numbers as calling ``update`` per sample.
 
     ``t_s`` (N,) in s, ``gyro_rad_s`` (N, 3) in rad/s, ``accel_m_s2`` (N, 3) specific force in m/s^2,
-    body FRD. ``initial_state`` resumes from a saved :class:`FilterState` (split-and-resume equals one run).
+    body FRD. Optional aiding: ``airspeed_m_s`` (N,) and ``vel_ned_m_s`` (N, 3), NaN at samples where not
+    measured. ``initial_state`` resumes from a saved :class:`FilterState` (split-and-resume equals one run).
     """
     params = params if params is not None else FilterParams()
     t = np.asarray(t_s, dtype=float).reshape(-1)
     n = t.shape[0]
     gyro = _as_columns("gyro_rad_s", gyro_rad_s, n, 3)
     accel = _as_columns("accel_m_s2", accel_m_s2, n, 3)
+    airspeed = np.full(n, np.nan) if airspeed_m_s is None else _as_columns("airspeed_m_s", airspeed_m_s, n, 1)
+    vel = np.full((n, 3), np.nan) if vel_ned_m_s is None else _as_columns("vel_ned_m_s", vel_ned_m_s, n, 3)
 
     c = coefficients(params)
-    s = state_to_vector(initial_state) if initial_state is not None else initial_state_vector(params)
-    out = np.empty((n, K.N_STATE))
+    s = state_to_vector(initial_state, c) if initial_state is not None else initial_state_vector(params)
+    out = np.empty((n, K.S_IW))
     step = K.step
-    rows = np.column_stack([t, gyro, accel]).tolist()
-    for i, (ti, gx, gy, gz, ax, ay, az) in enumerate(rows):
-        step(s, c, ti, gx, gy, gz, ax, ay, az)
-        out[i] = s
+    rows = np.column_stack([t, gyro, accel, airspeed, vel]).tolist()
+    tau_col = np.empty(n)
+    for i, row in enumerate(rows):
+        step(s, c, *row)
+        out[i] = s[:K.S_IW]
+        tau_col[i] = s[K.S_TAU]
 
     q = out[:, K.S_QW:K.S_QZ + 1].copy()
     roll, pitch, yaw = to_euler_array(q)
@@ -83,6 +98,58 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
         accel_weight=out[:, K.S_WEIGHT].copy(),
         tilt_error_rad=out[:, K.S_TILT_ERR].copy(),
         gyro_bias_rad_s=out[:, K.S_BX:K.S_BZ + 1].copy(),
+        tau_s=tau_col,
         predicted_tilt_sigma_rad=params.predicted_tilt_sigma_rad,
         final_state=state_from_vector(s),
     )
+
+
+def _up_in_body(q: np.ndarray) -> np.ndarray:
+    """The NED up direction (0, 0, -1) expressed in body axes, for each q (N, 4)."""
+    return rotate_array(conjugate_array(q), np.broadcast_to([0.0, 0.0, -1.0], q.shape[:-1] + (3,)))
+
+
+def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None, *, airspeed_m_s=None,
+                     vel_ned_m_s=None) -> Estimate:
+    """Acausal estimate for log analysis: uses the future as well as the past.
+
+    A forward pass and a backward pass (time reversed) of the same filter; each sample's inclination is the
+    mean of the two passes' body-frame vertical, the heading that of the forward pass. Running backwards,
+    sample ``i`` is reached from ``i + 1``: the rate over that step is ``-gyro[i + 1]`` (sample ``k``
+    carries the rate over ``(t[k-1], t[k]]``), and velocity and airspeed are negated so that their time
+    derivative and ``omega x v`` keep their physical sign. Diagnostics are the forward pass's.
+    """
+    params = params if params is not None else FilterParams()
+    t = np.asarray(t_s, dtype=float).reshape(-1)
+    n = t.shape[0]
+    gyro = _as_columns("gyro_rad_s", gyro_rad_s, n, 3)
+    accel = _as_columns("accel_m_s2", accel_m_s2, n, 3)
+    fwd = estimate(t, gyro, accel, params, airspeed_m_s=airspeed_m_s, vel_ned_m_s=vel_ned_m_s)
+    if n < 2:
+        return fwd
+    t_back = t[-1] - t[::-1]
+    gyro_back = -np.concatenate([gyro[-1:], gyro[:0:-1]], axis=0)
+    as_back = None if airspeed_m_s is None else -np.asarray(airspeed_m_s, float)[::-1]
+    vel_back = None if vel_ned_m_s is None else -np.asarray(vel_ned_m_s, float)[::-1]
+    bwd = estimate(t_back, gyro_back, accel[::-1], params, airspeed_m_s=as_back, vel_ned_m_s=vel_back)
+    q_b = bwd.q[::-1]
+    u_f = _up_in_body(fwd.q)
+    u_b = _up_in_body(q_b)
+    # where a pass has not initialised (or skipped the sample) its attitude is not informative
+    from .types import Status
+
+    ok_b = (bwd.status[::-1] & Status.INITIALISED) > 0
+    u = u_f + np.where(ok_b[:, None], u_b, u_f)
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    # tilt the forward attitude (a body-frame rotation) so that its body-frame up becomes u
+    axis = np.cross(u, u_f)
+    sin_a = np.linalg.norm(axis, axis=1)
+    angle = np.arctan2(sin_a, np.clip(np.sum(u * u_f, axis=1), -1.0, 1.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        unit = np.where(sin_a[:, None] > 1e-15, axis / sin_a[:, None], 0.0)
+    r = np.concatenate([np.cos(angle / 2)[:, None], np.sin(angle / 2)[:, None] * unit], axis=1)
+    q = multiply_array(fwd.q, r)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q = np.where(q[:, :1] < 0, -q, q)
+    roll, pitch, yaw = to_euler_array(q)
+    return replace(fwd, q=q, roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw)

@@ -15,10 +15,36 @@ __all__ = ["ComplementaryFilter", "coefficients", "initial_state_vector", "state
 
 def coefficients(params: FilterParams) -> list[float]:
     """The kernel's coefficient vector, derived once from the parameters (VQF's *Coefficients*)."""
+    p = params
     c = [0.0] * K.N_COEF
-    c[K.C_TAU] = params.resolved_tau_s
-    c[K.C_MAX_GAP] = params.max_gap_s
-    c[K.C_MIN_ACCEL] = params.min_accel_norm_m_s2
+    c[K.C_TAU] = p.resolved_tau_s
+    c[K.C_MAX_GAP] = p.max_gap_s
+    c[K.C_MIN_ACCEL] = p.min_accel_norm_m_s2
+    c[K.C_PLAIN] = 1.0 if p.plain else 0.0
+    c[K.C_G] = p.gravity_m_s2
+    c[K.C_ADAPT] = 1.0 if p.adaptive_tau else 0.0
+    c[K.C_TAU_MIN] = p.effective_tau_min_s
+    c[K.C_TAU_MAX] = p.tau_max_s
+    c[K.C_ADAPT_K] = p.adapt_gain_s
+    c[K.C_RATE_FLOOR] = p.adapt_rate_floor_rad_s
+    c[K.C_STATS_WINDOW] = p.stats_window_s
+    c[K.C_BIAS_LIMIT] = p.bias_limit_rad_s
+    c[K.C_REST_WINDOW] = p.rest_window_s
+    c[K.C_REST_GYRO] = p.rest_gyro_threshold_rad_s
+    c[K.C_REST_ACCEL] = p.rest_accel_threshold_m_s2
+    c[K.C_REST_MIN] = p.rest_min_duration_s
+    c[K.C_BIAS_REST_TAU] = p.bias_rest_tau_s
+    c[K.C_BIAS_MOTION_TAU] = p.bias_motion_tau_s
+    c[K.C_GATE_ON] = 1.0 if p.gate_enabled else 0.0
+    c[K.C_GATE_WINDOW] = p.gate_window_s
+    c[K.C_GATE_RATE] = p.gate_rate_threshold_rad_s
+    c[K.C_GATE_NORM] = p.gate_norm_threshold_m_s2
+    c[K.C_GATE_RESUME] = p.gate_resume_angle_rad
+    c[K.C_GATE_RECOVERY] = p.gate_recovery_s
+    c[K.C_GATE_RECOVERY_ON] = p.gate_recovery_on_s
+    c[K.C_STARTUP_TAU] = p.startup_tau_s
+    c[K.C_AID_TIMEOUT] = p.aiding_timeout_s
+    c[K.C_AID_TAU] = p.aiding_accel_tau_s
     return c
 
 
@@ -31,9 +57,22 @@ def initial_state_vector(params: FilterParams) -> list[float]:
     return s
 
 
-def state_to_vector(state: FilterState) -> list[float]:
+_MEMORY = slice(K.S_IW, K.N_STATE)
+
+
+def state_to_vector(state: FilterState, coef: list[float]) -> list[float]:
+    """The kernel vector of a :class:`FilterState`. Without ``memory`` the gated filter's memory starts
+    afresh from ``q`` (all of the attitude in the gyro path, the low-pass primed at the next sample)."""
     s = [0.0] * K.N_STATE
+    if state.memory is not None:
+        if len(state.memory) != K.N_STATE - K.S_IW:
+            raise ValueError(f"FilterState.memory must hold {K.N_STATE - K.S_IW} values, got {len(state.memory)}")
+        s[_MEMORY] = [float(v) for v in state.memory]
     s[K.S_QW], s[K.S_QX], s[K.S_QY], s[K.S_QZ] = (float(v) for v in state.q)
+    if state.memory is None:
+        s[K.S_IW], s[K.S_IX], s[K.S_IY], s[K.S_IZ] = s[K.S_QW], s[K.S_QX], s[K.S_QY], s[K.S_QZ]
+        s[K.S_AW] = 1.0
+        s[K.S_TAU] = coef[K.C_STARTUP_TAU] if coef[K.C_PLAIN] < 0.5 else coef[K.C_TAU]
     s[K.S_BX], s[K.S_BY], s[K.S_BZ] = (float(v) for v in state.gyro_bias_rad_s)
     s[K.S_T] = float(state.t_last_s)
     s[K.S_INIT] = 1.0 if state.initialised else 0.0
@@ -53,6 +92,7 @@ def state_from_vector(s) -> FilterState:
         samples_used=int(s[K.S_N_USED]),
         samples_skipped=int(s[K.S_N_SKIPPED]),
         resets=int(s[K.S_N_RESETS]),
+        memory=tuple(float(v) for v in s[_MEMORY]),
     )
 
 
@@ -101,22 +141,38 @@ class ComplementaryFilter:
     def state(self, value: FilterState) -> None:
         if not isinstance(value, FilterState):
             raise ValueError(f"state must be a FilterState, got {type(value).__name__}")
-        self._s = state_to_vector(value)
+        self._s = state_to_vector(value, self._coef)
 
-    def update(self, t_s: float, gyro_rad_s, accel_m_s2) -> Attitude:
-        """One sample: time in s (sensor clock), gyro in rad/s and specific force in m/s^2, body FRD."""
+    def update(self, t_s: float, gyro_rad_s, accel_m_s2, *, airspeed_m_s: float | None = None,
+               vel_ned_m_s=None) -> Attitude:
+        """One sample: time in s (sensor clock), gyro in rad/s and specific force in m/s^2, body FRD.
+
+        Aiding, when the vehicle has it at this sample (None otherwise): true airspeed in m/s (forward
+        flight along body x), or velocity in m/s NED (GPS). The gated filter removes the kinematic
+        acceleration they imply from the specific force; the plain filter ignores them.
+        """
         try:
             gx, gy, gz = (float(v) for v in gyro_rad_s)
             ax, ay, az = (float(v) for v in accel_m_s2)
             t = float(t_s)
         except (TypeError, ValueError):
             gx = gy = gz = ax = ay = az = t = math.nan  # counted as bad input by the kernel
-        K.step(self._s, self._coef, t, gx, gy, gz, ax, ay, az)
+        airspeed = math.nan
+        vn = ve = vd = math.nan
+        try:
+            if airspeed_m_s is not None:
+                airspeed = float(airspeed_m_s)
+            if vel_ned_m_s is not None:
+                vn, ve, vd = (float(v) for v in vel_ned_m_s)
+        except (TypeError, ValueError):
+            airspeed = vn = ve = vd = math.nan  # unusable aiding is simply not used
+        K.step(self._s, self._coef, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd)
         return self._attitude(t)
 
     def update_sample(self, sample: ImuSample) -> Attitude:
         """:meth:`update` for an :class:`ImuSample`."""
-        return self.update(sample.t_s, sample.gyro_rad_s, sample.accel_m_s2)
+        return self.update(sample.t_s, sample.gyro_rad_s, sample.accel_m_s2, airspeed_m_s=sample.airspeed_m_s,
+                           vel_ned_m_s=sample.vel_ned_m_s)
 
     def _attitude(self, t: float) -> Attitude:
         s = self._s
@@ -131,6 +187,7 @@ class ComplementaryFilter:
             samples_used=int(s[K.S_N_USED]),
             samples_skipped=int(s[K.S_N_SKIPPED]),
             resets=int(s[K.S_N_RESETS]),
+            tau_s=s[K.S_TAU],
         )
         return Attitude(t_s=t if math.isfinite(t) else s[K.S_T], q=q, roll_rad=roll, pitch_rad=pitch,
                         yaw_rad=yaw, rates_rad_s=(s[K.S_WX], s[K.S_WY], s[K.S_WZ]), diagnostics=diag)

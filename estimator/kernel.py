@@ -1,35 +1,52 @@
 """The per-sample filter step, written once in plain scalar arithmetic.
 
-Both the streaming :class:`~estimator.ComplementaryFilter` and the batch
-:func:`~estimator.estimate` run this same function, so they give the same numbers. The state is a
-flat, fixed-size vector of floats (layout below) and the coefficients another; the function
-touches nothing else, allocates nothing and uses only ``math``, so it can be compiled as it is.
+Both the streaming :class:`~estimator.ComplementaryFilter` and the batch :func:`~estimator.estimate`
+run :func:`step`, so they give the same numbers. The state is a flat, fixed-size vector of floats
+(layout below) and the coefficients another; the code touches nothing else, allocates nothing and uses
+only ``math``, so it can be compiled as it is.
 
-The step (theory sec. 2 and 4, generalised to 3-D):
+:func:`step` first deals with time and bad input (the same for both filters), then runs one of two
+filters on the step ``T0``:
 
-1. **Gyro path** (``K_HPF``): integrate the full attitude kinematics,
-   ``q <- q * exp((omega - b) T0 / 2)``, exact for a constant body rate over the step.
-2. **Accelerometer path** (``K_LPF``): rotate the measured specific-force direction into NED with
-   the propagated attitude; the rotation that takes it onto the plumb line ``(0, 0, -1)`` is the
-   tilt error ``e`` (its axis is horizontal, so heading is untouched). Rotate the attitude by the
-   fraction ``1 - k`` of it, ``k = tau / (tau + T0)``. For small angles this is, per axis,
-   ``beta[k+1] = k (beta[k] + omega T0) + (1 - k) beta_A`` -- eq. (8), with ``beta_A`` taken at the
-   sample that ends the step (the newest one; this removes a one-sample lag and leaves the
-   continuous-time filter, eq. 3, unchanged).
+**The plain filter** (``plain=True``; theory sec. 2 and 4, generalised to 3-D):
+
+1. *Gyro path* (``K_HPF``): ``q <- q * exp((omega - b) T0 / 2)``, exact for a constant body rate.
+2. *Accelerometer path* (``K_LPF``): rotate the measured specific-force direction into NED with the
+   propagated attitude; the rotation taking it onto the plumb line ``(0, 0, -1)`` is the tilt error (its
+   axis is horizontal, so heading is untouched). Rotate by the fraction ``1 - k``, ``k = tau / (tau + T0)``.
+   For small angles this is eq. (8) per axis, with ``beta_A`` taken at the sample that ends the step.
+
+**The gated filter** (the default): the same complementary pair, with the low-pass moved to where it works
+(after Laidig and Seel, "VQF", Information Fusion 2023):
+
+1. *Gyro path*: ``q_I <- q_I * exp((omega - b) T0 / 2)`` integrates into an almost-inertial frame ``I``.
+2. *Aiding*: the kinematic acceleration known from airspeed (``omega x v_body + dV/dt x_body``) or from
+   GPS velocity (``dv_ned/dt`` rotated into the body) is removed from the specific force, so what is left
+   is gravity alone even in a sustained turn.
+3. *Accelerometer path* (``K_LPF``): the specific force, rotated into ``I``, is low-passed there by a
+   2nd-order Butterworth (cut-off ``sqrt(2) / tau``; a state-variable form, backward-Euler discretised, stable
+   at any rate and for a ``tau`` that changes per sample). Rotating first means rotation does not smear the
+   filter and zero-mean accelerations average out. The inclination quaternion ``q_A`` (``I`` -> NED) is
+   rotated so that the filtered vector points along the plumb line; ``q = q_A * q_I``. The
+   complement is still eq. (1): the gyro path carries everything the low-pass removes.
+4. *Adaptive tau*: eq. (7) generalised from white noise to motion. The accelerometer error after the
+   low-pass is about ``A T_m / (g tau)`` for a linear acceleration of RMS ``A``, the gyro error about
+   ``s Omega tau`` for a rate of RMS ``Omega`` and scale error ``s``; their sum is smallest at
+   ``tau = sqrt(A K / (g (Omega + Omega_0)))``, ``K = T_m / s``; bounded to ``[tau_min, tau_max]``.
+5. *Gate*: during prolonged acceleration the correction is switched off and the gyro runs alone. Closed when,
+   averaged over ``gate_window_s``, the correction rate exceeds what a (bounded, estimated) gyro bias could
+   need, or the filtered specific force's norm differs from ``g`` (rotation cannot change that norm, only a
+   non-zero-mean acceleration can). Reopens when the discrepancy is small again; after ``gate_recovery_s``
+   closed it is forced open for ``gate_recovery_on_s`` (never gyro-only for ever, as in x-io Fusion).
+6. *Gyro bias*: at rest (gyro and accelerometer steady over a window) the bias follows the mean gyro; in
+   motion an integral of the correction rate (eq. 5: otherwise a bias ``b`` costs ``tau * b``); bounded.
 """
 
 from __future__ import annotations
 
 import math
 
-from .quaternion import (
-    from_euler,
-    multiply,
-    normalize,
-    rotate_body_to_earth,
-    rotation_vector_to_quat,
-    to_euler,
-)
+from .quaternion import from_euler, multiply, normalize, rotate_body_to_earth, rotation_vector_to_quat, to_euler
 from .types import Status
 
 # Status bits as module constants (plain ints, so a compiler sees them as constants).
@@ -39,45 +56,145 @@ ST_SKIPPED_BAD_INPUT = Status.SKIPPED_BAD_INPUT
 ST_SKIPPED_TIME = Status.SKIPPED_TIME
 ST_RESET = Status.RESET
 ST_ACCEL_UNUSABLE = Status.ACCEL_UNUSABLE
+ST_GATED = Status.GATED
+ST_AT_REST = Status.AT_REST
+ST_RECOVERY = Status.RECOVERY
+ST_AIDED_AIRSPEED = Status.AIDED_AIRSPEED
+ST_AIDED_VELOCITY = Status.AIDED_VELOCITY
 
 # ---- state layout -------------------------------------------------------------------------
-S_QW, S_QX, S_QY, S_QZ = 0, 1, 2, 3  # attitude, body FRD -> NED
+S_QW, S_QX, S_QY, S_QZ = 0, 1, 2, 3  # output attitude, body FRD -> NED
 S_BX, S_BY, S_BZ = 4, 5, 6  # gyro bias, rad/s
 S_T = 7  # timestamp of the last accepted sample, s
 S_INIT = 8  # 1.0 once initialised
-S_WEIGHT = 9  # accel weight 1 - k of the last step
-S_TILT_ERR = 10  # tilt error before correction, rad (NaN if not computed)
+S_WEIGHT = 9  # accel weight of the last step (first-order equivalent T0 / (tau + T0); 0 if unused)
+S_TILT_ERR = 10  # angle between measured and predicted vertical before correction, rad (NaN if not computed)
 S_STATUS = 11  # Status bits of the last step
 S_N_USED = 12
 S_N_SKIPPED = 13
 S_N_RESETS = 14
 S_WX, S_WY, S_WZ = 15, 16, 17  # bias-corrected body rates of the last step, rad/s
-N_STATE = 18
+# gated filter memory
+S_IW, S_IX, S_IY, S_IZ = 18, 19, 20, 21  # q_I: gyro-integrated attitude (body -> almost-inertial frame I)
+S_AW, S_AX, S_AY, S_AZ = 22, 23, 24, 25  # q_A: inclination correction, I -> NED
+S_LX, S_LY, S_LZ = 26, 27, 28  # low-passed specific force in I
+S_VX, S_VY, S_VZ = 29, 30, 31  # its derivative (2nd-order filter state)
+S_LP_INIT = 32  # 1.0 once the low-pass holds a value
+S_RGX, S_RGY, S_RGZ = 33, 34, 35  # rest detection: gyro mean
+S_RAX, S_RAY, S_RAZ = 36, 37, 38  # rest detection: accelerometer mean
+S_REST_T = 39  # time the rest criterion has held, s
+S_PLIN = 40  # mean square linear acceleration, (m/s^2)^2
+S_PGYR = 41  # mean square body rate, (rad/s)^2
+S_CRX, S_CRY = 42, 43  # gate: mean correction rate (NED, horizontal), rad/s
+S_NERR = 44  # gate: mean |norm of filtered specific force - g|, m/s^2
+S_GATED = 45  # 1.0 while the gate is closed
+S_GATED_T = 46  # time closed, s
+S_FORCE_T = 47  # remaining forced-open (recovery) time, s
+S_ELAPSED = 48  # time since (re-)initialisation, s
+S_TAU = 49  # current tau of the low-pass, s
+S_AS = 50  # last airspeed, m/s
+S_AS_T = 51  # its time, s
+S_AS_DOT = 52  # filtered dV/dt, m/s^2
+S_AS_N = 53  # airspeed samples seen since initialisation
+S_GVN, S_GVE, S_GVD = 54, 55, 56  # last GPS velocity, m/s NED
+S_GV_T = 57  # its time, s
+S_GAN, S_GAE, S_GAD = 58, 59, 60  # filtered GPS acceleration, m/s^2 NED
+S_GV_N = 61  # GPS velocity samples seen since initialisation
+N_STATE = 62
 
 # ---- coefficient layout (derived once from FilterParams) -----------------------------------
-C_TAU = 0
+C_TAU = 0  # plain filter: tau; gated filter: fixed tau if C_ADAPT == 0
 C_MAX_GAP = 1
 C_MIN_ACCEL = 2
-N_COEF = 3
+C_PLAIN = 3
+C_G = 4
+C_ADAPT = 5  # 1.0: adaptive tau
+C_TAU_MIN = 6
+C_TAU_MAX = 7
+C_ADAPT_K = 8
+C_RATE_FLOOR = 9
+C_STATS_WINDOW = 10
+C_BIAS_LIMIT = 11
+C_REST_WINDOW = 12
+C_REST_GYRO = 13
+C_REST_ACCEL = 14
+C_REST_MIN = 15
+C_BIAS_REST_TAU = 16
+C_BIAS_MOTION_TAU = 17
+C_GATE_ON = 18
+C_GATE_WINDOW = 19
+C_GATE_RATE = 20
+C_GATE_NORM = 21
+C_GATE_RESUME = 22
+C_GATE_RECOVERY = 23
+C_GATE_RECOVERY_ON = 24
+C_STARTUP_TAU = 25
+C_AID_TIMEOUT = 26
+C_AID_TAU = 27
+N_COEF = 28
 
 
-def _reset_tilt_from_accel(s, ax: float, ay: float, az: float) -> None:
-    """Tilt from the accelerometer (theory sec. 1), heading kept from the current attitude."""
+def _clip(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+def _reset(s, c, gx: float, gy: float, gz: float, ax: float, ay: float, az: float) -> None:
+    """(Re-)initialise: tilt from the accelerometer (theory sec. 1), heading kept; filter memory cleared."""
     roll = math.atan2(-ay, -az)
     pitch = math.atan2(ax, math.sqrt(ay * ay + az * az))
-    if s[S_INIT] > 0.5:
-        yaw = to_euler(s[S_QW], s[S_QX], s[S_QY], s[S_QZ])[2]
-    else:
-        yaw = 0.0
+    yaw = to_euler(s[S_QW], s[S_QX], s[S_QY], s[S_QZ])[2] if s[S_INIT] > 0.5 else 0.0
     qw, qx, qy, qz = from_euler(roll, pitch, yaw)
     s[S_QW] = qw
     s[S_QX] = qx
     s[S_QY] = qy
     s[S_QZ] = qz
+    s[S_IW] = qw
+    s[S_IX] = qx
+    s[S_IY] = qy
+    s[S_IZ] = qz
+    s[S_AW] = 1.0
+    s[S_AX] = 0.0
+    s[S_AY] = 0.0
+    s[S_AZ] = 0.0
+    fx, fy, fz = rotate_body_to_earth(qw, qx, qy, qz, ax, ay, az)
+    s[S_LX] = fx
+    s[S_LY] = fy
+    s[S_LZ] = fz
+    s[S_VX] = 0.0
+    s[S_VY] = 0.0
+    s[S_VZ] = 0.0
+    s[S_LP_INIT] = 1.0
+    s[S_RGX] = gx
+    s[S_RGY] = gy
+    s[S_RGZ] = gz
+    s[S_RAX] = ax
+    s[S_RAY] = ay
+    s[S_RAZ] = az
+    s[S_REST_T] = 0.0
+    s[S_PLIN] = 0.0
+    s[S_PGYR] = 0.0
+    s[S_CRX] = 0.0
+    s[S_CRY] = 0.0
+    s[S_NERR] = 0.0
+    s[S_GATED] = 0.0
+    s[S_GATED_T] = 0.0
+    s[S_FORCE_T] = 0.0
+    s[S_ELAPSED] = 0.0
+    s[S_TAU] = c[C_STARTUP_TAU] if c[C_PLAIN] < 0.5 else c[C_TAU]
+    s[S_AS_N] = 0.0
+    s[S_AS_DOT] = 0.0
+    s[S_GV_N] = 0.0
+    s[S_GAN] = 0.0
+    s[S_GAE] = 0.0
+    s[S_GAD] = 0.0
 
 
-def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float) -> int:
-    """Advance state ``s`` by one sample; returns the :class:`Status` bits (also stored in ``s``)."""
+def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
+         airspeed: float, vn: float, ve: float, vd: float) -> int:
+    """Advance state ``s`` by one sample; returns the :class:`Status` bits (also stored in ``s``).
+
+    Aiding values are NaN when not measured at this sample (airspeed in m/s along body x, velocity in m/s NED).
+    """
     initialised = s[S_INIT] > 0.5
     s[S_TILT_ERR] = math.nan
     s[S_WEIGHT] = 0.0
@@ -98,7 +215,7 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
             status = ST_ACCEL_UNUSABLE | (ST_INITIALISED if initialised else 0)
             s[S_STATUS] = status
             return status
-        _reset_tilt_from_accel(s, ax, ay, az)
+        _reset(s, c, gx, gy, gz, ax, ay, az)
         s[S_T] = t
         s[S_INIT] = 1.0
         s[S_N_USED] += 1.0
@@ -106,6 +223,7 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
         s[S_WX] = gx - s[S_BX]
         s[S_WY] = gy - s[S_BY]
         s[S_WZ] = gz - s[S_BZ]
+        _note_aiding(s, c, t, airspeed, vn, ve, vd)
         status = ST_INITIALISED | ST_RESET
         s[S_STATUS] = status
         return status
@@ -117,6 +235,19 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
         s[S_STATUS] = status
         return status
 
+    if c[C_PLAIN] > 0.5:
+        status = _plain_update(s, c, dt, gx, gy, gz, ax, ay, az, accel_norm, accel_ok)
+    else:
+        status = _gated_update(s, c, t, dt, gx, gy, gz, ax, ay, az, accel_ok, airspeed, vn, ve, vd)
+    s[S_T] = t
+    s[S_N_USED] += 1.0
+    s[S_STATUS] = status
+    return status
+
+
+def _plain_update(s, c, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
+                  accel_norm: float, accel_ok: bool) -> int:
+    """The paper's filter, eq. (8) in quaternions (see the module docstring)."""
     # 1. gyro path: q <- q * exp(omega dt / 2)
     wx = gx - s[S_BX]
     wy = gy - s[S_BY]
@@ -147,10 +278,238 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
     s[S_QX] = qx
     s[S_QY] = qy
     s[S_QZ] = qz
-    s[S_T] = t
     s[S_WX] = wx
     s[S_WY] = wy
     s[S_WZ] = wz
-    s[S_N_USED] += 1.0
-    s[S_STATUS] = status
+    return status
+
+
+def _note_aiding(s, c, t: float, airspeed: float, vn: float, ve: float, vd: float) -> None:
+    """Take in new airspeed / GPS velocity samples: hold the value, low-pass its time derivative."""
+    if math.isfinite(airspeed):
+        if s[S_AS_N] > 0.5 and t - s[S_AS_T] > 0.0:
+            dt_a = t - s[S_AS_T]
+            if dt_a <= c[C_AID_TIMEOUT]:
+                k = dt_a / (c[C_AID_TAU] + dt_a)
+                s[S_AS_DOT] += k * ((airspeed - s[S_AS]) / dt_a - s[S_AS_DOT])
+            else:
+                s[S_AS_DOT] = 0.0
+        s[S_AS] = airspeed
+        s[S_AS_T] = t
+        s[S_AS_N] += 1.0
+    if math.isfinite(vn) and math.isfinite(ve) and math.isfinite(vd):
+        if s[S_GV_N] > 0.5 and t - s[S_GV_T] > 0.0:
+            dt_v = t - s[S_GV_T]
+            if dt_v <= c[C_AID_TIMEOUT]:
+                k = dt_v / (c[C_AID_TAU] + dt_v)
+                s[S_GAN] += k * ((vn - s[S_GVN]) / dt_v - s[S_GAN])
+                s[S_GAE] += k * ((ve - s[S_GVE]) / dt_v - s[S_GAE])
+                s[S_GAD] += k * ((vd - s[S_GVD]) / dt_v - s[S_GAD])
+            else:
+                s[S_GAN] = 0.0
+                s[S_GAE] = 0.0
+                s[S_GAD] = 0.0
+        s[S_GVN] = vn
+        s[S_GVE] = ve
+        s[S_GVD] = vd
+        s[S_GV_T] = t
+        s[S_GV_N] += 1.0
+
+
+def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
+                  accel_ok: bool, airspeed: float, vn: float, ve: float, vd: float) -> int:
+    """The default filter (see the module docstring, steps 1-6)."""
+    g = c[C_G]
+    blim = c[C_BIAS_LIMIT]
+    status = ST_INITIALISED
+    s[S_ELAPSED] += dt
+
+    # rest detection: gyro and accelerometer steady around their means over rest_window_s
+    kr = dt / (c[C_REST_WINDOW] + dt)
+    s[S_RGX] += kr * (gx - s[S_RGX])
+    s[S_RGY] += kr * (gy - s[S_RGY])
+    s[S_RGZ] += kr * (gz - s[S_RGZ])
+    dgx = gx - s[S_RGX]
+    dgy = gy - s[S_RGY]
+    dgz = gz - s[S_RGZ]
+    still = (dgx * dgx + dgy * dgy + dgz * dgz) < c[C_REST_GYRO] * c[C_REST_GYRO]
+    still = still and abs(s[S_RGX]) < blim and abs(s[S_RGY]) < blim and abs(s[S_RGZ]) < blim
+    if accel_ok:
+        s[S_RAX] += kr * (ax - s[S_RAX])
+        s[S_RAY] += kr * (ay - s[S_RAY])
+        s[S_RAZ] += kr * (az - s[S_RAZ])
+        dax = ax - s[S_RAX]
+        day = ay - s[S_RAY]
+        daz = az - s[S_RAZ]
+        still = still and (dax * dax + day * day + daz * daz) < c[C_REST_ACCEL] * c[C_REST_ACCEL]
+    s[S_REST_T] = s[S_REST_T] + dt if still else 0.0
+    at_rest = s[S_REST_T] >= c[C_REST_MIN]
+    if at_rest:
+        status |= ST_AT_REST
+
+    # 1. gyro path into the almost-inertial frame I
+    wx = gx - s[S_BX]
+    wy = gy - s[S_BY]
+    wz = gz - s[S_BZ]
+    dw, dx, dy, dz = rotation_vector_to_quat(wx * dt, wy * dt, wz * dt)
+    iw, ix, iy, iz = normalize(*multiply(s[S_IW], s[S_IX], s[S_IY], s[S_IZ], dw, dx, dy, dz))
+    s[S_IW] = iw
+    s[S_IX] = ix
+    s[S_IY] = iy
+    s[S_IZ] = iz
+    s[S_WX] = wx
+    s[S_WY] = wy
+    s[S_WZ] = wz
+    qw, qx, qy, qz = multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz)
+
+    # 2. aiding: remove the known kinematic acceleration from the specific force (body FRD)
+    _note_aiding(s, c, t, airspeed, vn, ve, vd)
+    fx, fy, fz = ax, ay, az
+    if s[S_GV_N] > 1.5 and t - s[S_GV_T] <= c[C_AID_TIMEOUT]:
+        kx, ky, kz = rotate_body_to_earth(qw, -qx, -qy, -qz, s[S_GAN], s[S_GAE], s[S_GAD])
+        fx -= kx
+        fy -= ky
+        fz -= kz
+        status |= ST_AIDED_VELOCITY
+    elif s[S_AS_N] > 0.5 and t - s[S_AS_T] <= c[C_AID_TIMEOUT]:
+        v = s[S_AS]
+        # a_body = dV/dt x + omega x (V, 0, 0) = (dV/dt, r V, -q V)
+        fx -= s[S_AS_DOT]
+        fy -= wz * v
+        fz += wy * v
+        status |= ST_AIDED_AIRSPEED
+    f_norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if not (accel_ok and f_norm > c[C_MIN_ACCEL]):
+        qw, qx, qy, qz = normalize(qw, qx, qy, qz)
+        s[S_QW] = qw
+        s[S_QX] = qx
+        s[S_QY] = qy
+        s[S_QZ] = qz
+        return status | ST_ACCEL_UNUSABLE
+
+    # instantaneous disagreement between measured and predicted vertical (diagnostic)
+    ex, ey, ez = rotate_body_to_earth(qw, qx, qy, qz, fx, fy, fz)
+    s[S_TILT_ERR] = math.atan2(math.sqrt(ex * ex + ey * ey), -ez)
+
+    # 4. adaptive tau from the RMS linear acceleration and body rate over stats_window_s
+    kd = dt / (c[C_STATS_WINDOW] + dt)
+    ezg = ez + g
+    s[S_PLIN] += kd * (ex * ex + ey * ey + ezg * ezg - s[S_PLIN])
+    s[S_PGYR] += kd * (wx * wx + wy * wy + wz * wz - s[S_PGYR])
+    tau = c[C_TAU]
+    if c[C_ADAPT] > 0.5:
+        tau = math.sqrt(math.sqrt(s[S_PLIN]) * c[C_ADAPT_K] / (g * (math.sqrt(s[S_PGYR]) + c[C_RATE_FLOOR])))
+        tau = _clip(tau, c[C_TAU_MIN], c[C_TAU_MAX])
+    tau = min(tau, c[C_STARTUP_TAU] + s[S_ELAPSED])  # fast convergence at start-up
+    s[S_TAU] = tau
+
+    # 3. low-pass of the specific force in I: 2nd-order Butterworth, state-variable form, backward Euler
+    lx, ly, lz = rotate_body_to_earth(iw, ix, iy, iz, fx, fy, fz)
+    if s[S_LP_INIT] < 0.5:  # a state set by hand: prime the low-pass with this sample
+        s[S_LX] = lx
+        s[S_LY] = ly
+        s[S_LZ] = lz
+        s[S_VX] = 0.0
+        s[S_VY] = 0.0
+        s[S_VZ] = 0.0
+        s[S_LP_INIT] = 1.0
+    om = math.sqrt(2.0) / tau
+    den = 1.0 + math.sqrt(2.0) * om * dt + om * om * dt * dt
+    k2 = dt * om * om
+    s[S_VX] = (s[S_VX] + k2 * (lx - s[S_LX])) / den
+    s[S_VY] = (s[S_VY] + k2 * (ly - s[S_LY])) / den
+    s[S_VZ] = (s[S_VZ] + k2 * (lz - s[S_LZ])) / den
+    s[S_LX] += dt * s[S_VX]
+    s[S_LY] += dt * s[S_VY]
+    s[S_LZ] += dt * s[S_VZ]
+
+    # the filtered vector in NED through q_A, and the rotation taking it onto (0, 0, -1)
+    ux, uy, uz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_LX], s[S_LY], s[S_LZ])
+    un = math.sqrt(ux * ux + uy * uy + uz * uz)
+    if un < 1e-9:
+        s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
+        return status | ST_ACCEL_UNUSABLE
+    ux /= un
+    uy /= un
+    uz /= un
+    sxy = math.sqrt(ux * ux + uy * uy)
+    phi = math.atan2(sxy, -uz)
+    # correction rate vector (NED, horizontal): axis (-uy, ux, 0) / sxy, angle phi per step
+    if sxy > 1e-12:
+        crx = -phi * uy / sxy / dt
+        cry = phi * ux / sxy / dt
+    else:
+        crx = 0.0
+        cry = 0.0
+
+    # 5. gate: prolonged acceleration -> gyro only; with a recovery rule
+    kg = dt / (c[C_GATE_WINDOW] + dt)
+    s[S_NERR] += kg * (abs(un - g) - s[S_NERR])
+    gated = s[S_GATED] > 0.5
+    if c[C_GATE_ON] > 0.5 and s[S_ELAPSED] > 3.0 * c[C_GATE_WINDOW]:
+        if s[S_FORCE_T] > 0.0:
+            s[S_FORCE_T] -= dt
+            gated = False
+            status |= ST_RECOVERY
+        elif not gated:
+            s[S_CRX] += kg * (crx - s[S_CRX])
+            s[S_CRY] += kg * (cry - s[S_CRY])
+            if (math.sqrt(s[S_CRX] * s[S_CRX] + s[S_CRY] * s[S_CRY]) > c[C_GATE_RATE]
+                    or s[S_NERR] > c[C_GATE_NORM]):
+                gated = True
+                s[S_GATED_T] = 0.0
+        else:
+            s[S_GATED_T] += dt
+            if phi < c[C_GATE_RESUME] and s[S_NERR] < 0.5 * c[C_GATE_NORM]:
+                gated = False
+            elif s[S_GATED_T] > c[C_GATE_RECOVERY]:
+                s[S_FORCE_T] = c[C_GATE_RECOVERY_ON]
+                gated = False
+                status |= ST_RECOVERY
+            if not gated:
+                s[S_CRX] = 0.0
+                s[S_CRY] = 0.0
+                s[S_GATED_T] = 0.0
+    else:
+        s[S_CRX] += kg * (crx - s[S_CRX])
+        s[S_CRY] += kg * (cry - s[S_CRY])
+        gated = False
+    s[S_GATED] = 1.0 if gated else 0.0
+
+    if gated:
+        status |= ST_GATED
+    else:
+        status |= ST_ACCEL_USED
+        s[S_WEIGHT] = dt / (tau + dt)
+        if sxy > 1e-12:
+            half = 0.5 * phi
+            sh = math.sin(half) / sxy
+            aw, axq, ayq, azq = normalize(*multiply(math.cos(half), -uy * sh, ux * sh, 0.0,
+                                                    s[S_AW], s[S_AX], s[S_AY], s[S_AZ]))
+            s[S_AW] = aw
+            s[S_AX] = axq
+            s[S_AY] = ayq
+            s[S_AZ] = azq
+            # 6b. bias in motion: integral of the correction rate, expressed in the body frame
+            if not at_rest and c[C_BIAS_MOTION_TAU] > 0.0:
+                rbx, rby, rbz = rotate_body_to_earth(qw, -qx, -qy, -qz, crx, cry, 0.0)
+                kb = dt / (c[C_BIAS_MOTION_TAU] + dt)
+                s[S_BX] -= kb * rbx
+                s[S_BY] -= kb * rby
+                s[S_BZ] -= kb * rbz
+    # 6a. bias at rest: follow the mean gyro
+    if at_rest:
+        kb = dt / (c[C_BIAS_REST_TAU] + dt)
+        s[S_BX] += kb * (s[S_RGX] - s[S_BX])
+        s[S_BY] += kb * (s[S_RGY] - s[S_BY])
+        s[S_BZ] += kb * (s[S_RGZ] - s[S_BZ])
+    s[S_BX] = _clip(s[S_BX], -blim, blim)
+    s[S_BY] = _clip(s[S_BY], -blim, blim)
+    s[S_BZ] = _clip(s[S_BZ], -blim, blim)
+
+    qw, qx, qy, qz = normalize(*multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz))
+    s[S_QW] = qw
+    s[S_QX] = qx
+    s[S_QY] = qy
+    s[S_QZ] = qz
     return status

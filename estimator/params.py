@@ -15,6 +15,13 @@ from .tuning import optimal_tau_s, tilt_sigma_rad
 
 __all__ = ["FilterParams", "DEFAULT_TAU_S"]
 
+_POSITIVE = ("max_gap_s", "gravity_m_s2", "tau_min_s", "tau_max_s", "adapt_rate_floor_rad_s", "stats_window_s",
+             "bias_limit_rad_s", "rest_window_s", "rest_gyro_threshold_rad_s", "rest_accel_threshold_m_s2",
+             "bias_rest_tau_s", "gate_window_s", "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2",
+             "gate_resume_angle_rad", "gate_recovery_s", "gate_recovery_on_s", "startup_tau_s", "aiding_timeout_s",
+             "aiding_accel_tau_s")
+_NON_NEGATIVE = ("min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s")
+
 DEFAULT_TAU_S = 2.0
 """Time constant used when neither ``tau_s`` nor both noise figures are given (s)."""
 
@@ -27,15 +34,19 @@ def _finite(value: object) -> bool:
 class FilterParams:
     """Parameters of :class:`~estimator.ComplementaryFilter`.
 
-    ``tau_s`` wins when given; otherwise, when both noise figures are given, ``tau`` is the
-    optimum of eq. (7); otherwise :data:`DEFAULT_TAU_S`.
+    The default filter is the gated one (inertial-frame low-pass, adaptive ``tau``, gate, bias estimation,
+    aiding); ``plain=True`` runs exactly the paper's filter (eq. 8 in quaternions) and ignores every
+    field marked *gated filter*.
+
+    ``tau_s``: the plain filter uses it when given, else eq. (7) from the noise figures, else
+    :data:`DEFAULT_TAU_S`. The gated filter adapts ``tau`` between ``tau_min_s`` and ``tau_max_s``;
+    a given ``tau_s`` fixes it instead, and with noise figures eq. (7)'s ``tau*`` is its lower bound.
     """
 
     tau_s: float | None = None
-    """Complementary-filter time constant ``tau`` in s (eq. 2): the accelerometer tilt is
-    low-passed with ``1 / (1 + p tau)``, the gyro path high-passed with ``p tau / (1 + p tau)``.
-    Per sample the gain is ``k = tau / (tau + T0)`` with that sample's own ``T0`` (eq. 8).
-    Default: from the noise figures by eq. (7), else 2.0 s."""
+    """Complementary-filter time constant ``tau`` in s (eq. 2): the accelerometer tilt is low-passed with
+    ``1 / (1 + p tau)``, the gyro path high-passed with ``p tau / (1 + p tau)``. Per sample the gain is
+    ``k = tau / (tau + T0)`` with that sample's own ``T0`` (eq. 8). Default: see the class docstring."""
 
     gyro_arw_rad_sqrt_s: float | None = None
     """Gyro angle random walk ``N_ARW`` in rad/sqrt(s) (white rate-noise density). With
@@ -44,6 +55,10 @@ class FilterParams:
 
     accel_vrw_m_s_sqrt_s: float | None = None
     """Accelerometer velocity random walk ``V_VRW`` in m/s/sqrt(s) (theory sec. 1). Default: None."""
+
+    plain: bool = False
+    """Run the paper's plain filter (eq. 8 in quaternions: no gate, no bias estimation, no aiding).
+    Default False."""
 
     max_gap_s: float = 0.5
     """Longest step in s that is still integrated. A longer gap between timestamps (a lost link,
@@ -55,11 +70,88 @@ class FilterParams:
     no usable direction: the step is gyro-only. Default 0.5 m/s^2 (0.05 g)."""
 
     gravity_m_s2: float = STANDARD_GRAVITY_M_S2
-    """Local gravity ``g`` in m/s^2, used by eqs. (6), (7) and sec. 1. Default 9.80665."""
+    """Local gravity ``g`` in m/s^2, used by eqs. (6), (7), sec. 1 and the gate. Default 9.80665."""
 
     initial_gyro_bias_rad_s: tuple[float, float, float] = field(default=(0.0, 0.0, 0.0))
-    """Gyro bias in rad/s (body FRD) subtracted from every gyro sample; without it a bias ``b``
-    costs ``tau * b`` of tilt (eq. 5). Default zero."""
+    """Gyro bias in rad/s (body FRD) subtracted from every gyro sample from the start; without it a bias
+    ``b`` costs ``tau * b`` of tilt (eq. 5). The gated filter refines it. Default zero."""
+
+    tau_min_s: float = 0.7
+    """Gated filter: lower bound of the adaptive ``tau`` in s (quiet motion). Default 0.7 s."""
+
+    tau_max_s: float = 8.0
+    """Gated filter: upper bound of the adaptive ``tau`` in s (heavy translation). Default 8 s."""
+
+    adapt_gain_s: float = 24.0
+    """Gated filter: ``K = T_m / s`` of the adaptive law ``tau = sqrt(A K / (g (Omega + Omega_0)))``, eq. (7)
+    generalised: ``T_m`` the duration of a typical acceleration (about 0.25 s), ``s`` the gyro's relative
+    error (about 1 %). Default 24 s."""
+
+    adapt_rate_floor_rad_s: float = math.radians(10.0)
+    """Gated filter: ``Omega_0`` of the adaptive law, the floor of the gyro error level, rad/s.
+    Default 10 deg/s."""
+
+    stats_window_s: float = 10.0
+    """Gated filter: averaging time of the RMS linear acceleration ``A`` and body rate ``Omega`` (s).
+    Default 10 s."""
+
+    bias_limit_rad_s: float = math.radians(2.0)
+    """Gated filter: bound on the estimated gyro bias (each axis), rad/s. Default 2 deg/s."""
+
+    rest_window_s: float = 0.5
+    """Gated filter: averaging time of the rest detector's gyro and accelerometer means (s). Default 0.5 s."""
+
+    rest_gyro_threshold_rad_s: float = math.radians(2.0)
+    """Gated filter: rest needs the gyro within this of its mean (rad/s). Default 2 deg/s."""
+
+    rest_accel_threshold_m_s2: float = 0.5
+    """Gated filter: rest needs the accelerometer within this of its mean (m/s^2). Default 0.5."""
+
+    rest_min_duration_s: float = 1.5
+    """Gated filter: the rest criterion must hold this long before the bias is learnt (s). Default 1.5 s."""
+
+    bias_rest_tau_s: float = 3.0
+    """Gated filter: time constant with which the bias follows the mean gyro at rest (s). Default 3 s."""
+
+    bias_motion_tau_s: float = 300.0
+    """Gated filter: time constant of the in-motion bias estimate, an integral of the correction rate
+    (s); 0 switches it off. Default 300 s."""
+
+    gate_enabled: bool = True
+    """Gated filter: switch the prolonged-acceleration gate on or off. Default on."""
+
+    gate_window_s: float = 2.0
+    """Gated filter: averaging time of the gate's statistics (s); the gate is inactive for the first
+    three windows after initialisation. Default 2 s."""
+
+    gate_rate_threshold_rad_s: float = math.radians(2.0)
+    """Gated filter: the gate closes when the mean correction rate exceeds this (rad/s): a bounded,
+    estimated gyro bias cannot need more. Default 2 deg/s."""
+
+    gate_norm_threshold_m_s2: float = 0.5
+    """Gated filter: the gate closes when the filtered specific force's norm differs from ``g`` by more
+    than this on average (m/s^2); rotation cannot change that norm. Default 0.5 (about 5 % of g)."""
+
+    gate_resume_angle_rad: float = math.radians(5.0)
+    """Gated filter: the gate reopens when the filtered vertical is within this angle of the gyro's and
+    the norm error below half its threshold (rad). Default 5 deg."""
+
+    gate_recovery_s: float = 10.0
+    """Gated filter: after this long closed (s) the gate is forced open (the recovery rule). Default 10 s."""
+
+    gate_recovery_on_s: float = 5.0
+    """Gated filter: how long a forced recovery keeps the gate open (s). Default 5 s."""
+
+    startup_tau_s: float = 0.2
+    """Gated filter: right after initialisation ``tau`` is at most ``startup_tau_s + t`` (fast
+    convergence at start-up), s. Default 0.2 s."""
+
+    aiding_timeout_s: float = 1.0
+    """Gated filter: airspeed or velocity older than this (s) is no longer used. Default 1 s."""
+
+    aiding_accel_tau_s: float = 0.2
+    """Gated filter: low-pass time constant of the accelerations differentiated from airspeed and
+    velocity (s). Default 0.2 s."""
 
     def __post_init__(self) -> None:
         if self.tau_s is not None and not (_finite(self.tau_s) and self.tau_s > 0.0):
@@ -72,12 +164,19 @@ class FilterParams:
             raise ValueError(
                 "give both gyro_arw_rad_sqrt_s and accel_vrw_m_s_sqrt_s (eq. 7 needs the two), or neither"
             )
-        for name in ("max_gap_s", "gravity_m_s2"):
+        for name in _POSITIVE:
             value = getattr(self, name)
             if not (_finite(value) and value > 0.0):
                 raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
-        if not (_finite(self.min_accel_norm_m_s2) and self.min_accel_norm_m_s2 >= 0.0):
-            raise ValueError(f"min_accel_norm_m_s2 must be a finite number >= 0, got {self.min_accel_norm_m_s2!r}")
+        for name in _NON_NEGATIVE:
+            value = getattr(self, name)
+            if not (_finite(value) and value >= 0.0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
+        for name in ("plain", "gate_enabled"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if self.tau_min_s > self.tau_max_s:
+            raise ValueError(f"tau_min_s ({self.tau_min_s}) must not exceed tau_max_s ({self.tau_max_s})")
         bias = self.initial_gyro_bias_rad_s
         if not (isinstance(bias, tuple | list) and len(bias) == 3 and all(_finite(b) for b in bias)):
             raise ValueError(f"initial_gyro_bias_rad_s must be three finite rates in rad/s, got {bias!r}")
@@ -89,8 +188,20 @@ class FilterParams:
         return self.gyro_arw_rad_sqrt_s is not None and self.accel_vrw_m_s_sqrt_s is not None
 
     @property
+    def adaptive_tau(self) -> bool:
+        """True when the gated filter adapts ``tau`` (no fixed ``tau_s`` given)."""
+        return not self.plain and self.tau_s is None
+
+    @property
+    def effective_tau_min_s(self) -> float:
+        """Lower bound of the adaptive ``tau``: ``tau_min_s``, raised to eq. (7)'s ``tau*`` when the noise is given."""
+        if self.noise_known:
+            return min(max(self.tau_min_s, self.resolved_tau_s), self.tau_max_s)
+        return self.tau_min_s
+
+    @property
     def resolved_tau_s(self) -> float:
-        """The ``tau`` the filter runs with, in s (see the class docstring for the rule)."""
+        """The plain filter's ``tau`` (and the gated filter's when fixed), in s (see the class docstring)."""
         if self.tau_s is not None:
             return float(self.tau_s)
         if self.noise_known:

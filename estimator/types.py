@@ -6,6 +6,7 @@ Units are SI and appear in the field names.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 __all__ = ["ImuSample", "Attitude", "Diagnostics", "FilterState", "Status"]
@@ -29,6 +30,16 @@ class Status:
     ``max_gap_s``, or a timestamp that jumped back (a reboot). The heading is kept."""
     ACCEL_UNUSABLE = 32
     """The specific-force norm was below ``min_accel_norm_m_s2``: a gyro-only step."""
+    GATED = 64
+    """Prolonged acceleration detected: the accelerometer correction is off, the gyro runs alone."""
+    AT_REST = 128
+    """Rest detected (gyro and accelerometer steady): the gyro bias is learnt from the mean gyro."""
+    RECOVERY = 256
+    """The gate stayed closed too long and is forced open (the recovery rule)."""
+    AIDED_AIRSPEED = 512
+    """The specific force was compensated with the kinematic acceleration from airspeed."""
+    AIDED_VELOCITY = 1024
+    """The specific force was compensated with the acceleration from NED (GPS) velocity."""
 
     @staticmethod
     def describe(status: int) -> list[str]:
@@ -72,6 +83,16 @@ class Diagnostics:
     samples_used: int
     samples_skipped: int
     resets: int
+    tau_s: float = math.nan
+    """Time constant of the accelerometer low-pass in this step (s): adaptive in the gated filter."""
+
+    @property
+    def gated(self) -> bool:
+        return bool(self.status & Status.GATED)
+
+    @property
+    def at_rest(self) -> bool:
+        return bool(self.status & Status.AT_REST)
 
 
 @dataclass(frozen=True, slots=True)
@@ -103,3 +124,7 @@ class FilterState:
     samples_used: int = 0
     samples_skipped: int = 0
     resets: int = 0
+    memory: tuple[float, ...] | None = None
+    """The gated filter's internal memory (inertial-frame low-pass, rest and gate statistics, aiding
+    history) in the kernel's layout, so a saved state resumes exactly. None in a state built by hand:
+    the filter then starts its memory afresh from ``q`` at the next sample."""

@@ -40,7 +40,7 @@ __all__ = [
 REQUIRED_COLUMNS = ("t", "gx", "gy", "gz", "ax", "ay", "az")
 OPTIONAL_COLUMNS = ("mx", "my", "mz", "airspeed", "vn", "ve", "vd")
 OUTPUT_COLUMNS = ("t", "qw", "qx", "qy", "qz", "roll", "pitch", "yaw")
-DIAGNOSTIC_COLUMNS = ("status", "accel_weight", "tilt_error", "bias_x", "bias_y", "bias_z")
+DIAGNOSTIC_COLUMNS = ("status", "accel_weight", "tilt_error", "bias_x", "bias_y", "bias_z", "tau")
 
 
 class CsvContractError(ValueError):

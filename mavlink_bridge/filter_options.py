@@ -28,7 +28,9 @@ def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
         if f.name in ALIASES:
             flags.insert(0, ALIASES[f.name])
         kwargs: dict = {"dest": f"param_{f.name}", "default": None, "help": docs[f.name].replace("%", "%%")}
-        if f.name == "initial_gyro_bias_rad_s":
+        if f.type in ("bool", bool):
+            kwargs.update(action=argparse.BooleanOptionalAction)
+        elif f.name == "initial_gyro_bias_rad_s":
             kwargs.update(nargs=3, type=float, metavar=("BX", "BY", "BZ"))
         else:
             kwargs.update(type=float, metavar="X")

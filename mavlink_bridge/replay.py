@@ -2,7 +2,9 @@
 
 Input columns: t [s], gx,gy,gz [rad/s], ax,ay,az [m/s^2, body FRD, (0,0,-9.81) level at rest];
 optional mx,my,mz [gauss], airspeed [m/s], vn,ve,vd [m/s NED]. Output columns:
-t,qw,qx,qy,qz,roll,pitch,yaw [rad], then status,accel_weight,tilt_error,bias_x,bias_y,bias_z.
+t,qw,qx,qy,qz,roll,pitch,yaw [rad], then status,accel_weight,tilt_error,bias_x,bias_y,bias_z,tau.
+The default filter is the gated one (inertial-frame low-pass, adaptive tau, acceleration gate, gyro bias
+estimation, airspeed/velocity aiding when those columns are present); --plain runs the paper's filter.
 Bad rows are skipped and counted. With --reference REF.csv (t,qw,qx,qy,qz[,scored]) the
 inclination error against that reference is printed (the BROAD benchmark metric).
 """
@@ -25,6 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reference", type=Path,
                    help="reference attitude CSV (t,qw,qx,qy,qz, optional scored) to score against")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--offline", action="store_true",
+                   help="acausal estimate for log analysis: a forward and a backward pass, using the future too")
     add_filter_arguments(p)
 
 
@@ -63,7 +67,7 @@ def score_against_reference(t_s, q_est, accel_m_s2, t_ref, q_ref, scored) -> dic
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from estimator import estimate
+    from estimator import Status, estimate, estimate_offline
 
     from .csv_contract import CsvContractError, read_attitude_csv, read_imu_csv, write_estimate_csv
 
@@ -82,12 +86,15 @@ def run(args: argparse.Namespace) -> int:
         print(f"gyrovert replay: {args.input}: no usable sample ({report.summary()})", file=sys.stderr)
         return 1
 
-    est = estimate(table.t_s, table.gyro_rad_s, table.accel_m_s2, params)
+    run_filter = estimate_offline if args.offline else estimate
+    est = run_filter(table.t_s, table.gyro_rad_s, table.accel_m_s2, params, airspeed_m_s=table.airspeed_m_s,
+                     vel_ned_m_s=table.vel_ned_m_s)
     if args.output:
         write_estimate_csv(args.output, est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
             "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
             "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1],
-            "bias_z": est.gyro_bias_rad_s[:, 2]})
+            "bias_z": est.gyro_bias_rad_s[:, 2], "tau": est.tau_s})
+    dt = np.diff(table.t_s, prepend=table.t_s[0])
 
     duration = float(table.t_s[-1] - table.t_s[0])
     summary = {
@@ -98,7 +105,14 @@ def run(args: argparse.Namespace) -> int:
         "skipped_by_reason": report.skipped,
         "filter_samples_skipped": est.final_state.samples_skipped,
         "filter_resets": est.final_state.resets,
-        "tau_s": params.resolved_tau_s,
+        "filter": "plain" if params.plain else "gated",
+        "mode": "offline" if args.offline else "online",
+        "tau_s": params.resolved_tau_s if not params.adaptive_tau else None,
+        "tau_median_s": float(np.median(est.tau_s)),
+        "time_gated_s": float(dt[(est.status & Status.GATED) > 0].sum()),
+        "time_at_rest_s": float(dt[(est.status & Status.AT_REST) > 0].sum()),
+        "aided_samples": int(np.count_nonzero(est.status & (Status.AIDED_AIRSPEED | Status.AIDED_VELOCITY))),
+        "final_gyro_bias_rad_s": list(est.final_state.gyro_bias_rad_s),
         "predicted_tilt_sigma_deg": float(np.degrees(params.predicted_tilt_sigma_rad)),
         "output": str(args.output) if args.output else None,
     }
@@ -111,8 +125,11 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(summary, allow_nan=True))
         return 0
     print(f"gyrovert replay: {args.input}: {report.summary()}")
-    print(f"  {len(table)} samples over {duration:.1f} s, tau = {params.resolved_tau_s:.3g} s, "
-          f"filter skipped {est.final_state.samples_skipped}, resets {est.final_state.resets}")
+    tau_text = (f"tau = {params.resolved_tau_s:.3g} s" if not params.adaptive_tau
+                else f"adaptive tau, median {summary['tau_median_s']:.2f} s")
+    print(f"  {len(table)} samples over {duration:.1f} s, {summary['filter']} filter {summary['mode']}, {tau_text}, "
+          f"gated {summary['time_gated_s']:.1f} s, filter skipped {est.final_state.samples_skipped}, "
+          f"resets {est.final_state.resets}")
     if args.output:
         print(f"  wrote {args.output}")
     if ref is not None:

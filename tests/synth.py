@@ -52,3 +52,40 @@ def piecewise_rate_motion(segments, rate_hz: float, *, jitter: float = 0.0, seed
         d = quaternion.rotation_vector_to_quat(*(gyro[k] * (t[k] - t[k - 1])))
         qs[k] = quaternion.normalize(*quaternion.multiply(*qs[k - 1], *d))
     return t, gyro, specific_force_frd(qs), qs
+
+
+def coordinated_turn(bank_rad: float, airspeed_m_s: float, rate_hz: float, *, level_s: float = 10.0,
+                     roll_s: float = 3.0, hold_s: float = 30.0, seed: int = 0, noise: bool = False):
+    """Level flight, a roll into a coordinated turn at ``bank_rad``, a long hold, the roll out, level again.
+
+    Pitch 0, no sideslip, no angle of attack: body x is along the velocity, so the airspeed is exactly
+    the body-x speed. The yaw rate is ``g tan(phi) / V``; body rates come from consecutive attitudes (exact for
+    the filter's integration) and the specific force from ``R^T (a - g)``. Returns
+    ``t, gyro, accel, q_true, airspeed, vel_ned``.
+    """
+    dt = 1.0 / rate_hz
+    total = 2 * level_s + 2 * roll_s + hold_s
+    n = int(round(total * rate_hz)) + 1
+    t = np.arange(n) * dt
+    ramp_in = np.clip((t - level_s) / roll_s, 0.0, 1.0)
+    ramp_out = np.clip((t - level_s - roll_s - hold_s) / roll_s, 0.0, 1.0)
+    shape = lambda x: 0.5 - 0.5 * np.cos(np.pi * x)  # noqa: E731  smooth roll in and out
+    roll = bank_rad * (shape(ramp_in) - shape(ramp_out))
+    yaw_rate = G * np.tan(roll) / airspeed_m_s
+    yaw = np.concatenate([[0.0], np.cumsum(0.5 * (yaw_rate[1:] + yaw_rate[:-1]) * dt)])
+    q = quaternion.from_euler_array(roll, np.zeros(n), yaw)
+    # body rate over (t[k-1], t[k]]: rotation vector of conj(q[k-1]) q[k], divided by dt
+    dq = quaternion.multiply_array(quaternion.conjugate_array(q[:-1]), q[1:])
+    dq = np.where(dq[:, :1] < 0, -dq, dq)
+    half = np.arccos(np.clip(dq[:, 0], -1.0, 1.0))
+    scale = np.where(half > 1e-12, 2.0 * half / np.maximum(np.sin(half), 1e-300), 2.0)
+    gyro = np.vstack([[0.0, 0.0, 0.0], dq[:, 1:] * scale[:, None] / dt])
+    vel = airspeed_m_s * np.column_stack([np.cos(yaw), np.sin(yaw), np.zeros(n)])
+    acc = airspeed_m_s * yaw_rate[:, None] * np.column_stack([-np.sin(yaw), np.cos(yaw), np.zeros(n)])
+    accel = specific_force_frd(q, acc)
+    airspeed = np.full(n, float(airspeed_m_s))
+    if noise:
+        rng = np.random.default_rng(seed)
+        gyro = gyro + rng.standard_normal(gyro.shape) * 5e-3
+        accel = accel + rng.standard_normal(accel.shape) * 0.05
+    return t, gyro, accel, q, airspeed, vel

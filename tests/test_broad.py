@@ -25,7 +25,7 @@ PLAIN_TAU2_RMSE_DEG = {  # measured 0.71, 1.22, 14.32, 10.12, 1.16
 @pytest.mark.parametrize("trial", sorted(PLAIN_TAU2_RMSE_DEG))
 def test_plain_filter_on_broad(shared_data, trial):
     tr = load_broad_trial(shared_data(f"broad/{trial}.mat"))
-    est = estimate(tr.imu.t_s, tr.imu.gyro_rad_s, tr.imu.accel_m_s2, FilterParams(tau_s=2.0))
+    est = estimate(tr.imu.t_s, tr.imu.gyro_rad_s, tr.imu.accel_m_s2, FilterParams(tau_s=2.0, plain=True))
     sc = score_against_reference(est.t_s, est.q, tr.imu.accel_m_s2, tr.imu.t_s, tr.q_ref, tr.movement)
     assert sc["samples_scored"] > 30_000
     assert sc["gyrovert"]["inclination_rmse_deg"] < PLAIN_TAU2_RMSE_DEG[trial]

@@ -32,7 +32,7 @@ def imu_csv(tmp_path):
         w = csv.writer(fh)
         w.writerow(["t", "gx", "gy", "gz", "ax", "ay", "az", "airspeed", "vn", "ve", "vd"])
         for i in range(len(t)):
-            w.writerow([f"{t[i]:.6f}", *gyro[i], *accel[i], 20.0 if i % 10 == 0 else "", "", "", ""])
+            w.writerow([f"{t[i]:.6f}", *gyro[i], *accel[i], "", "", "", ""])  # aiding columns present, empty
     ref = tmp_path / "ref.csv"
     with open(ref, "w", newline="") as fh:
         w = csv.writer(fh)
@@ -88,7 +88,7 @@ def test_noise_figures_set_tau_and_bad_values_are_refused(imu_csv):
     path, _, _ = imu_csv
     import json
 
-    s = json.loads(run("replay", path, "--arw", "1e-3", "--vrw", "1e-2", "--json").stdout)
+    s = json.loads(run("replay", path, "--arw", "1e-3", "--vrw", "1e-2", "--plain", "--json").stdout)
     assert s["tau_s"] == pytest.approx(1e-2 / (9.80665 * 1e-3))
     assert math.isfinite(s["predicted_tilt_sigma_deg"])
     p = run("replay", path, "--tau", "-1", check=False)
@@ -106,7 +106,7 @@ def test_config_file_and_override(imu_csv, tmp_path):
     path, _, _ = imu_csv
     cfg = tmp_path / "gyrovert.toml"
     cfg.write_text("[filter]\ntau_s = 0.75\nmax_gap_s = 0.2\n")
-    assert json.loads(run("replay", path, "--config", cfg, "--json").stdout)["tau_s"] == 0.75
+    assert json.loads(run("replay", path, "--config", cfg, "--json").stdout)["tau_s"] == 0.75  # fixed tau
     assert json.loads(run("replay", path, "--config", cfg, "--tau", "3", "--json").stdout)["tau_s"] == 3.0
     cfg.write_text("[filter]\ntau = 0.75\n")
     p = run("replay", path, "--config", cfg, check=False)

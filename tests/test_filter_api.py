@@ -22,21 +22,38 @@ def _stream(f, t, gyro, accel):
     return np.array([a.q for a in atts]), atts
 
 
-def test_batch_equals_streaming(noisy_motion):
+MODES = {
+    "plain": FilterParams(tau_s=0.7, plain=True, initial_gyro_bias_rad_s=(0.001, -0.002, 0.0005)),
+    "gated": FilterParams(initial_gyro_bias_rad_s=(0.001, -0.002, 0.0005)),
+}
+
+
+@pytest.mark.parametrize("mode", sorted(MODES))
+def test_batch_equals_streaming(noisy_motion, mode):
     t, gyro, accel, _ = noisy_motion
-    params = FilterParams(tau_s=0.7, initial_gyro_bias_rad_s=(0.001, -0.002, 0.0005))
-    q_stream, atts = _stream(ComplementaryFilter(params), t, gyro, accel)
-    est = estimate(t, gyro, accel, params)
+    params = MODES[mode]
+    n = len(t)
+    airspeed = np.where(np.arange(n) % 25 == 0, 30.0 + np.arange(n) * 1e-3, np.nan)
+    vel = np.where((np.arange(n) % 50 == 0)[:, None], [[30.0, 1.0, -0.5]], np.nan)
+    f = ComplementaryFilter(params)
+    atts = [f.update(t[i], gyro[i], accel[i], airspeed_m_s=None if np.isnan(airspeed[i]) else airspeed[i],
+                     vel_ned_m_s=None if np.isnan(vel[i, 0]) else vel[i]) for i in range(n)]
+    q_stream = np.array([a.q for a in atts])
+    est = estimate(t, gyro, accel, params, airspeed_m_s=airspeed, vel_ned_m_s=vel)
     np.testing.assert_allclose(est.q, q_stream, rtol=0, atol=1e-12)
     np.testing.assert_allclose(est.roll_rad, [a.roll_rad for a in atts], rtol=0, atol=1e-12)
     np.testing.assert_allclose(est.yaw_rad, [a.yaw_rad for a in atts], rtol=0, atol=1e-12)
     np.testing.assert_allclose(est.accel_weight, [a.diagnostics.accel_weight for a in atts], atol=1e-12)
+    np.testing.assert_allclose(est.tau_s, [a.diagnostics.tau_s for a in atts], atol=1e-12)
     assert list(est.status) == [a.diagnostics.status for a in atts]
+    if mode == "gated":
+        assert np.any(est.status & Status.AIDED_VELOCITY) and np.any(est.status & Status.AIDED_AIRSPEED)
 
 
-def test_split_and_resume_equals_one_run(noisy_motion):
+@pytest.mark.parametrize("mode", sorted(MODES))
+def test_split_and_resume_equals_one_run(noisy_motion, mode):
     t, gyro, accel, _ = noisy_motion
-    params = FilterParams(tau_s=1.3)
+    params = MODES[mode]
     full = estimate(t, gyro, accel, params)
     k = len(t) // 3
     first = estimate(t[:k], gyro[:k], accel[:k], params)
@@ -51,14 +68,24 @@ def test_split_and_resume_equals_one_run(noisy_motion):
     assert g.update(t[k], gyro[k], accel[k]).q == tuple(full.q[k])
 
 
-def test_output_is_unit_quaternion_and_tilt_ignores_heading(noisy_motion):
+@pytest.mark.parametrize("mode", sorted(MODES))
+def test_output_is_unit_quaternion_and_tilt_ignores_heading(noisy_motion, mode):
     t, gyro, accel, _ = noisy_motion
-    est = estimate(t, gyro, accel, FilterParams(tau_s=0.5))
+    params = MODES[mode]
+    est = estimate(t, gyro, accel, params)
     np.testing.assert_allclose(np.linalg.norm(est.q, axis=1), 1.0, atol=1e-12)
     # start the same run at another heading: roll and pitch do not change
+    first = estimate(t[:1], gyro[:1], accel[:1], params).final_state
     yawed = FilterState(q=quaternion.from_euler(*est.roll_rad[0:1], *est.pitch_rad[0:1], 2.0),
-                        gyro_bias_rad_s=(0, 0, 0), t_last_s=t[0], initialised=True)
-    other = estimate(t[1:], gyro[1:], accel[1:], FilterParams(tau_s=0.5), initial_state=yawed)
+                        gyro_bias_rad_s=first.gyro_bias_rad_s, t_last_s=t[0], initialised=True)
+    if first.memory is not None:  # rotate the gated filter's inertial frame with it: a pure heading change
+        m = list(first.memory)
+        qz = quaternion.from_euler(0.0, 0.0, 2.0)
+        m[0:4] = quaternion.multiply(*qz, *m[0:4])
+        m[8:11] = quaternion.rotate_body_to_earth(*qz, *m[8:11])
+        yawed = FilterState(q=yawed.q, gyro_bias_rad_s=yawed.gyro_bias_rad_s, t_last_s=t[0], initialised=True,
+                            samples_used=1, resets=1, memory=tuple(m))
+    other = estimate(t[1:], gyro[1:], accel[1:], params, initial_state=yawed)
     np.testing.assert_allclose(other.roll_rad, est.roll_rad[1:], atol=1e-9)
     np.testing.assert_allclose(other.pitch_rad, est.pitch_rad[1:], atol=1e-9)
 
@@ -78,6 +105,7 @@ def test_non_finite_input_never_gives_non_finite_output(noisy_motion):
             target[i, j % 3] = value
     est = estimate(t, gyro, accel)
     assert np.all(np.isfinite(est.q)) and np.all(np.isfinite(est.roll_rad))
+    assert np.all(np.isfinite(estimate(t, gyro, accel, FilterParams(plain=True)).q))
     skipped = (est.status & Status.SKIPPED_BAD_INPUT) > 0
     assert skipped.sum() == len(set(bad.tolist()))
     assert est.final_state.samples_skipped == skipped.sum()
@@ -101,7 +129,7 @@ def test_zero_and_negative_dt_are_skipped():
 
 
 def test_large_gap_and_time_jump_back_reinitialise_tilt_and_keep_heading():
-    params = FilterParams(tau_s=5.0, max_gap_s=0.5)
+    params = FilterParams(tau_s=5.0, max_gap_s=0.5, plain=True)
     f = ComplementaryFilter(params)
     f.update(0.0, (0, 0, 0), (0, 0, -9.8))
     for k in range(1, 101):  # yaw at 0.5 rad/s for 1 s
@@ -120,8 +148,9 @@ def test_large_gap_and_time_jump_back_reinitialise_tilt_and_keep_heading():
     assert att.diagnostics.status == Status.INITIALISED | Status.ACCEL_USED
 
 
-def test_free_fall_is_a_gyro_only_step():
-    f = ComplementaryFilter(tau_s=0.1)
+@pytest.mark.parametrize("plain", [True, False])
+def test_free_fall_is_a_gyro_only_step(plain):
+    f = ComplementaryFilter(tau_s=0.1, plain=plain)
     f.update(0.0, (0, 0, 0), (0, 0, -9.8))
     att = f.update(0.01, (1.0, 0, 0), (0.0, 0.01, 0.0))
     assert att.diagnostics.status & Status.ACCEL_UNUSABLE

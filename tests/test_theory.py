@@ -1,4 +1,7 @@
-"""The paper's theory (../shared/docs/theory.md), checked on seeded simulations with known truth."""
+"""The paper's theory (../shared/docs/theory.md), checked on seeded simulations with known truth.
+
+These run the plain filter (``FilterParams(plain=True)``): the paper's properties must hold exactly when
+the gate, bias estimation and aiding are switched off."""
 
 import math
 
@@ -47,7 +50,7 @@ def static_noise_errors():
     out = {}
     for factor in (0.25, 1.0, 4.0):
         tau = factor * TAU_STAR
-        est = estimate(t, gyro, accel, FilterParams(tau_s=tau))
+        est = estimate(t, gyro, accel, FilterParams(tau_s=tau, plain=True))
         settle = t > 10 * tau
         err = np.concatenate([est.roll_rad[settle], est.pitch_rad[settle]])
         out[factor] = (float(np.sqrt(np.mean(err**2))), tuning.tilt_sigma_rad(tau, VRW, ARW))
@@ -85,7 +88,7 @@ def test_eq1_no_distortion_with_consistent_sensors(tau_s):
     # start 10 degrees off in roll and pitch: after the transient the truth must come back exactly
     wrong = FilterState(q=quaternion.from_euler(math.radians(10), math.radians(-10), 0.3),
                         gyro_bias_rad_s=(0.0, 0.0, 0.0), t_last_s=t[0], initialised=True)
-    est = estimate(t[1:], gyro[1:], accel[1:], FilterParams(tau_s=tau_s), initial_state=wrong)
+    est = estimate(t[1:], gyro[1:], accel[1:], FilterParams(tau_s=tau_s, plain=True), initial_state=wrong)
     err = tilt_error(est.q, q_true[1:])
     assert err[0] > math.radians(9)
     settled = t[1:] > 15 * tau_s
@@ -96,7 +99,7 @@ def test_eq1_no_distortion_with_consistent_sensors(tau_s):
 def test_eq5_constant_gyro_bias_leaves_tau_times_b():
     tau, b = 1.5, math.radians(0.5)
     t, gyro, accel, _ = static_record(30.0, 200.0, gyro_bias=(b, -b, 0.0))
-    est = estimate(t, gyro, accel, FilterParams(tau_s=tau))
+    est = estimate(t, gyro, accel, FilterParams(tau_s=tau, plain=True))
     late = t > 10 * tau
     expected = tuning.bias_tilt_error_rad(tau, b)
     assert np.mean(est.roll_rad[late]) == pytest.approx(expected, rel=0.05)
@@ -116,7 +119,7 @@ def test_small_angles_reduce_to_eq8():
     accel = specific_force_frd(q_true) + rng.standard_normal((n, 3)) * 0.02
     gyro = np.column_stack([np.gradient(roll_true, t), np.gradient(pitch_true, t), np.zeros(n)])
     gyro += rng.standard_normal((n, 3)) * 0.002
-    est = estimate(t, gyro, accel, FilterParams(tau_s=tau))
+    est = estimate(t, gyro, accel, FilterParams(tau_s=tau, plain=True))
     roll_a, pitch_a = accel_tilt_array(accel)
     ref_roll, ref_pitch = PerAxisComplementaryFilter(tau), PerAxisComplementaryFilter(tau)
     r8 = np.array([ref_roll.update(t[i], gyro[i, 0], roll_a[i]) for i in range(n)])
@@ -137,7 +140,7 @@ def test_sustained_horizontal_acceleration_pulls_toward_45_degrees():
     accel[0] = (0.0, 0.0, -G)  # level and at rest at t = 0, then full acceleration
     _, pitch_a = accel_tilt_array(accel[1:])
     assert np.degrees(pitch_a) == pytest.approx(45.0, abs=1e-9)
-    est = estimate(t, np.zeros((n, 3)), accel, FilterParams(tau_s=tau))
+    est = estimate(t, np.zeros((n, 3)), accel, FilterParams(tau_s=tau, plain=True))
     pitch = np.degrees(est.pitch_rad)
     at = lambda seconds: pitch[int(seconds * rate)]  # noqa: E731
     assert at(tau) == pytest.approx(45.0 * (1 - math.exp(-1)), rel=0.03)

@@ -36,8 +36,11 @@ filters on the step ``T0``:
 5. *Gate*: during prolonged acceleration the correction is switched off and the gyro runs alone. Closed when,
    averaged over ``gate_window_s``, the correction rate exceeds what a (bounded, estimated) gyro bias could
    need, or the filtered specific force's norm differs from ``g`` (rotation cannot change that norm, only a
-   non-zero-mean acceleration can). Reopens when the discrepancy is small again; after ``gate_recovery_s``
-   closed it is forced open for ``gate_recovery_on_s`` (never gyro-only for ever, as in x-io Fusion).
+   non-zero-mean acceleration can). Reopens when the filtered vertical agrees with the gyro's again, or when
+   the measured specific force has stayed near ``g`` for a window (the acceleration is over; the low-pass,
+   which still remembers it, restarts from the current sample as at start-up); after
+   ``gate_recovery_s`` closed it is forced open for ``gate_recovery_on_s`` (never gyro-only for ever, as in
+   x-io Fusion).
 6. *Gyro bias*: at rest (gyro and accelerometer steady over a window) the bias follows the mean gyro; in
    motion an integral of the correction rate (eq. 5: otherwise a bias ``b`` costs ``tau * b``); bounded.
 """
@@ -73,6 +76,7 @@ S_STATUS = 11  # Status bits of the last step
 S_N_USED = 12
 S_N_SKIPPED = 13
 S_N_RESETS = 14
+S_J_T = 62  # duration of that integral, s
 S_WX, S_WY, S_WZ = 15, 16, 17  # bias-corrected body rates of the last step, rad/s
 # gated filter memory
 S_IW, S_IX, S_IY, S_IZ = 18, 19, 20, 21  # q_I: gyro-integrated attitude (body -> almost-inertial frame I)
@@ -98,9 +102,10 @@ S_AS_DOT = 52  # filtered dV/dt, m/s^2
 S_AS_N = 53  # airspeed samples seen since initialisation
 S_GVN, S_GVE, S_GVD = 54, 55, 56  # last GPS velocity, m/s NED
 S_GV_T = 57  # its time, s
-S_GAN, S_GAE, S_GAD = 58, 59, 60  # filtered GPS acceleration, m/s^2 NED
-S_GV_N = 61  # GPS velocity samples seen since initialisation
-N_STATE = 62
+S_JX, S_JY, S_JZ = 58, 59, 60  # integral of the specific force in I since the last velocity sample, m/s
+S_GV_N = 61  # velocity samples seen since initialisation (their interval integral is valid when >= 1)
+S_RAWN = 63  # gate: mean |norm of the (compensated) specific force - g| over the gate window, m/s^2
+N_STATE = 64
 
 # ---- coefficient layout (derived once from FilterParams) -----------------------------------
 C_TAU = 0  # plain filter: tau; gated filter: fixed tau if C_ADAPT == 0
@@ -176,6 +181,7 @@ def _reset(s, c, gx: float, gy: float, gz: float, ax: float, ay: float, az: floa
     s[S_CRX] = 0.0
     s[S_CRY] = 0.0
     s[S_NERR] = 0.0
+    s[S_RAWN] = 0.0
     s[S_GATED] = 0.0
     s[S_GATED_T] = 0.0
     s[S_FORCE_T] = 0.0
@@ -184,9 +190,10 @@ def _reset(s, c, gx: float, gy: float, gz: float, ax: float, ay: float, az: floa
     s[S_AS_N] = 0.0
     s[S_AS_DOT] = 0.0
     s[S_GV_N] = 0.0
-    s[S_GAN] = 0.0
-    s[S_GAE] = 0.0
-    s[S_GAD] = 0.0
+    s[S_JX] = 0.0
+    s[S_JY] = 0.0
+    s[S_JZ] = 0.0
+    s[S_J_T] = 0.0
 
 
 def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
@@ -223,7 +230,13 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
         s[S_WX] = gx - s[S_BX]
         s[S_WY] = gy - s[S_BY]
         s[S_WZ] = gz - s[S_BZ]
-        _note_aiding(s, c, t, airspeed, vn, ve, vd)
+        _note_airspeed(s, c, t, airspeed)
+        if math.isfinite(vn) and math.isfinite(ve) and math.isfinite(vd):
+            s[S_GVN] = vn
+            s[S_GVE] = ve
+            s[S_GVD] = vd
+            s[S_GV_T] = t
+            s[S_GV_N] = 1.0
         status = ST_INITIALISED | ST_RESET
         s[S_STATUS] = status
         return status
@@ -284,8 +297,8 @@ def _plain_update(s, c, dt: float, gx: float, gy: float, gz: float, ax: float, a
     return status
 
 
-def _note_aiding(s, c, t: float, airspeed: float, vn: float, ve: float, vd: float) -> None:
-    """Take in new airspeed / GPS velocity samples: hold the value, low-pass its time derivative."""
+def _note_airspeed(s, c, t: float, airspeed: float) -> None:
+    """Take in a new airspeed sample: hold the value, low-pass its time derivative."""
     if math.isfinite(airspeed):
         if s[S_AS_N] > 0.5 and t - s[S_AS_T] > 0.0:
             dt_a = t - s[S_AS_T]
@@ -297,23 +310,19 @@ def _note_aiding(s, c, t: float, airspeed: float, vn: float, ve: float, vd: floa
         s[S_AS] = airspeed
         s[S_AS_T] = t
         s[S_AS_N] += 1.0
-    if math.isfinite(vn) and math.isfinite(ve) and math.isfinite(vd):
-        if s[S_GV_N] > 0.5 and t - s[S_GV_T] > 0.0:
-            dt_v = t - s[S_GV_T]
-            if dt_v <= c[C_AID_TIMEOUT]:
-                k = dt_v / (c[C_AID_TAU] + dt_v)
-                s[S_GAN] += k * ((vn - s[S_GVN]) / dt_v - s[S_GAN])
-                s[S_GAE] += k * ((ve - s[S_GVE]) / dt_v - s[S_GAE])
-                s[S_GAD] += k * ((vd - s[S_GVD]) / dt_v - s[S_GAD])
-            else:
-                s[S_GAN] = 0.0
-                s[S_GAE] = 0.0
-                s[S_GAD] = 0.0
-        s[S_GVN] = vn
-        s[S_GVE] = ve
-        s[S_GVD] = vd
-        s[S_GV_T] = t
-        s[S_GV_N] += 1.0
+
+
+def _bias_at_rest(s, c, dt: float, at_rest: bool) -> None:
+    """6a. At rest the bias follows the mean gyro; every estimate is bounded by ``bias_limit_rad_s``."""
+    if at_rest:
+        kb = dt / (c[C_BIAS_REST_TAU] + dt)
+        s[S_BX] += kb * (s[S_RGX] - s[S_BX])
+        s[S_BY] += kb * (s[S_RGY] - s[S_BY])
+        s[S_BZ] += kb * (s[S_RGZ] - s[S_BZ])
+    blim = c[C_BIAS_LIMIT]
+    s[S_BX] = _clip(s[S_BX], -blim, blim)
+    s[S_BY] = _clip(s[S_BY], -blim, blim)
+    s[S_BZ] = _clip(s[S_BZ], -blim, blim)
 
 
 def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
@@ -323,6 +332,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     blim = c[C_BIAS_LIMIT]
     status = ST_INITIALISED
     s[S_ELAPSED] += dt
+    dt_sample = dt
 
     # rest detection: gyro and accelerometer steady around their means over rest_window_s
     kr = dt / (c[C_REST_WINDOW] + dt)
@@ -362,37 +372,67 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     s[S_WZ] = wz
     qw, qx, qy, qz = multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz)
 
-    # 2. aiding: remove the known kinematic acceleration from the specific force (body FRD)
-    _note_aiding(s, c, t, airspeed, vn, ve, vd)
+    # 2. aiding: remove the known kinematic acceleration from the specific force
+    _note_airspeed(s, c, t, airspeed)
+    new_fix = math.isfinite(vn) and math.isfinite(ve) and math.isfinite(vd)
+    velocity_aided = s[S_GV_N] > 0.5 and t - s[S_GV_T] <= c[C_AID_TIMEOUT]
     fx, fy, fz = ax, ay, az
-    if s[S_GV_N] > 1.5 and t - s[S_GV_T] <= c[C_AID_TIMEOUT]:
-        kx, ky, kz = rotate_body_to_earth(qw, -qx, -qy, -qz, s[S_GAN], s[S_GAE], s[S_GAD])
-        fx -= kx
-        fy -= ky
-        fz -= kz
+    dt_lp = dt  # the step of the low-pass (and of everything after it)
+    if velocity_aided:
+        # Velocity (GPS) aiding without differentiation: between two velocity samples the specific force
+        # integrated in I equals q_A^-1 (dv) plus the gravity part; so the gravity part over the interval is
+        # known exactly, and the low-pass takes one step per velocity sample with that interval's mean.
+        if accel_ok:
+            jx, jy, jz = rotate_body_to_earth(iw, ix, iy, iz, ax, ay, az)
+            s[S_JX] += jx * dt
+            s[S_JY] += jy * dt
+            s[S_JZ] += jz * dt
+            s[S_J_T] += dt
+        if not new_fix or s[S_J_T] <= 0.0:
+            s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
+            _bias_at_rest(s, c, dt, at_rest)
+            return status | ST_AIDED_VELOCITY
+        dvx, dvy, dvz = rotate_body_to_earth(s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ],
+                                             vn - s[S_GVN], ve - s[S_GVE], vd - s[S_GVD])
+        dt_lp = s[S_J_T]
+        lx = (s[S_JX] - dvx) / dt_lp
+        ly = (s[S_JY] - dvy) / dt_lp
+        lz = (s[S_JZ] - dvz) / dt_lp
         status |= ST_AIDED_VELOCITY
-    elif s[S_AS_N] > 0.5 and t - s[S_AS_T] <= c[C_AID_TIMEOUT]:
-        v = s[S_AS]
-        # a_body = dV/dt x + omega x (V, 0, 0) = (dV/dt, r V, -q V)
-        fx -= s[S_AS_DOT]
-        fy -= wz * v
-        fz += wy * v
-        status |= ST_AIDED_AIRSPEED
-    f_norm = math.sqrt(fx * fx + fy * fy + fz * fz)
-    if not (accel_ok and f_norm > c[C_MIN_ACCEL]):
-        qw, qx, qy, qz = normalize(qw, qx, qy, qz)
-        s[S_QW] = qw
-        s[S_QX] = qx
-        s[S_QY] = qy
-        s[S_QZ] = qz
+    else:
+        if s[S_AS_N] > 0.5 and t - s[S_AS_T] <= c[C_AID_TIMEOUT]:
+            v = s[S_AS]
+            # a_body = dV/dt x + omega x (V, 0, 0) = (dV/dt, r V, -q V)
+            fx -= s[S_AS_DOT]
+            fy -= wz * v
+            fz += wy * v
+            status |= ST_AIDED_AIRSPEED
+        lx, ly, lz = rotate_body_to_earth(iw, ix, iy, iz, fx, fy, fz)
+    if new_fix:
+        s[S_GVN] = vn
+        s[S_GVE] = ve
+        s[S_GVD] = vd
+        s[S_GV_T] = t
+        s[S_GV_N] += 1.0
+        s[S_JX] = 0.0
+        s[S_JY] = 0.0
+        s[S_JZ] = 0.0
+        s[S_J_T] = 0.0
+    if accel_ok:
+        kq = dt_sample / (c[C_GATE_WINDOW] + dt_sample)
+        s[S_RAWN] += kq * (abs(math.sqrt(fx * fx + fy * fy + fz * fz) - g) - s[S_RAWN])
+    f_norm = math.sqrt(lx * lx + ly * ly + lz * lz)
+    if not ((accel_ok or velocity_aided) and f_norm > c[C_MIN_ACCEL]):
+        s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
+        _bias_at_rest(s, c, dt, at_rest)
         return status | ST_ACCEL_UNUSABLE
 
     # instantaneous disagreement between measured and predicted vertical (diagnostic)
-    ex, ey, ez = rotate_body_to_earth(qw, qx, qy, qz, fx, fy, fz)
+    ex, ey, ez = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], lx, ly, lz)
     s[S_TILT_ERR] = math.atan2(math.sqrt(ex * ex + ey * ey), -ez)
 
     # 4. adaptive tau from the RMS linear acceleration and body rate over stats_window_s
-    kd = dt / (c[C_STATS_WINDOW] + dt)
+    kd = dt_lp / (c[C_STATS_WINDOW] + dt_lp)
     ezg = ez + g
     s[S_PLIN] += kd * (ex * ex + ey * ey + ezg * ezg - s[S_PLIN])
     s[S_PGYR] += kd * (wx * wx + wy * wy + wz * wz - s[S_PGYR])
@@ -404,7 +444,6 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     s[S_TAU] = tau
 
     # 3. low-pass of the specific force in I: 2nd-order Butterworth, state-variable form, backward Euler
-    lx, ly, lz = rotate_body_to_earth(iw, ix, iy, iz, fx, fy, fz)
     if s[S_LP_INIT] < 0.5:  # a state set by hand: prime the low-pass with this sample
         s[S_LX] = lx
         s[S_LY] = ly
@@ -413,6 +452,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
         s[S_VY] = 0.0
         s[S_VZ] = 0.0
         s[S_LP_INIT] = 1.0
+    dt = dt_lp
     om = math.sqrt(2.0) / tau
     den = 1.0 + math.sqrt(2.0) * om * dt + om * om * dt * dt
     k2 = dt * om * om
@@ -428,6 +468,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     un = math.sqrt(ux * ux + uy * uy + uz * uz)
     if un < 1e-9:
         s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
+        _bias_at_rest(s, c, dt, at_rest)
         return status | ST_ACCEL_UNUSABLE
     ux /= un
     uy /= un
@@ -461,7 +502,28 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
         else:
             s[S_GATED_T] += dt
             if phi < c[C_GATE_RESUME] and s[S_NERR] < 0.5 * c[C_GATE_NORM]:
+                gated = False  # the filtered vertical agrees with the gyro's again
+            elif s[S_RAWN] < 0.25 * c[C_GATE_NORM] and s[S_GATED_T] > c[C_GATE_WINDOW]:
+                # The measured specific force has been steady at g for a window: the acceleration is over,
+                # but the low-pass still remembers it. Restart the accelerometer path as at start-up: prime
+                # the low-pass with this sample and let tau ramp up again from startup_tau_s.
                 gated = False
+                s[S_LX] = lx
+                s[S_LY] = ly
+                s[S_LZ] = lz
+                s[S_VX] = 0.0
+                s[S_VY] = 0.0
+                s[S_VZ] = 0.0
+                s[S_ELAPSED] = 0.0
+                s[S_PLIN] = 0.0
+                s[S_NERR] = 0.0
+                ux, uy, uz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], lx, ly, lz)
+                un = math.sqrt(ux * ux + uy * uy + uz * uz)
+                ux /= un
+                uy /= un
+                uz /= un
+                sxy = math.sqrt(ux * ux + uy * uy)
+                phi = math.atan2(sxy, -uz)
             elif s[S_GATED_T] > c[C_GATE_RECOVERY]:
                 s[S_FORCE_T] = c[C_GATE_RECOVERY_ON]
                 gated = False
@@ -497,15 +559,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
                 s[S_BX] -= kb * rbx
                 s[S_BY] -= kb * rby
                 s[S_BZ] -= kb * rbz
-    # 6a. bias at rest: follow the mean gyro
-    if at_rest:
-        kb = dt / (c[C_BIAS_REST_TAU] + dt)
-        s[S_BX] += kb * (s[S_RGX] - s[S_BX])
-        s[S_BY] += kb * (s[S_RGY] - s[S_BY])
-        s[S_BZ] += kb * (s[S_RGZ] - s[S_BZ])
-    s[S_BX] = _clip(s[S_BX], -blim, blim)
-    s[S_BY] = _clip(s[S_BY], -blim, blim)
-    s[S_BZ] = _clip(s[S_BZ], -blim, blim)
+    _bias_at_rest(s, c, dt_sample, at_rest)
 
     qw, qx, qy, qz = normalize(*multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz))
     s[S_QW] = qw

@@ -34,7 +34,7 @@ def test_batch_equals_streaming(noisy_motion, mode):
     params = MODES[mode]
     n = len(t)
     airspeed = np.where(np.arange(n) % 25 == 0, 30.0 + np.arange(n) * 1e-3, np.nan)
-    vel = np.where((np.arange(n) % 50 == 0)[:, None], [[30.0, 1.0, -0.5]], np.nan)
+    vel = np.where(((np.arange(n) % 50 == 0) & (np.arange(n) < n // 2))[:, None], [[30.0, 1.0, -0.5]], np.nan)
     f = ComplementaryFilter(params)
     atts = [f.update(t[i], gyro[i], accel[i], airspeed_m_s=None if np.isnan(airspeed[i]) else airspeed[i],
                      vel_ned_m_s=None if np.isnan(vel[i, 0]) else vel[i]) for i in range(n)]

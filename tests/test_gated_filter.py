@@ -1,0 +1,115 @@
+"""The default (gated) filter's features, each checked on a seeded simulation with known truth:
+bias estimation at rest, aiding in a sustained coordinated turn, the gate and its recovery rule."""
+
+import math
+
+import numpy as np
+import pytest
+from synth import G, coordinated_turn, specific_force_frd, static_record
+
+from estimator import FilterParams, Status, estimate, metrics, tuning
+
+ICM_ARW = tuning.arw_from_deg_s_per_sqrt_hz(2.8e-3)  # ICM-42688 class: 2.8 mdps/sqrt(Hz)
+ICM_VRW = tuning.vrw_from_ug_per_sqrt_hz(70.0)  # 70 ug/sqrt(Hz)
+
+
+def tilt_deg(est, q_true):
+    return np.degrees(metrics.inclination_error_rad(est.q, q_true))
+
+
+def test_gyro_bias_is_learnt_at_rest_and_removes_eq5_error():
+    b = math.radians(0.5)
+    t, gyro, accel, q = static_record(30.0, 400.0, accel_vrw=ICM_VRW, gyro_arw=ICM_ARW, gyro_bias=(b, -b, 0.5 * b),
+                                      roll_rad=0.2, seed=3)
+    est = estimate(t, gyro, accel, FilterParams())
+    rest = (est.status & Status.AT_REST) > 0
+    assert rest[t > 2.0].all()  # rest detected after rest_min_duration_s and kept
+    np.testing.assert_allclose(est.final_state.gyro_bias_rad_s, (b, -b, 0.5 * b), rtol=0.03)
+    assert tilt_deg(est, q)[t > 20].max() < 0.05
+    plain = estimate(t, gyro, accel, FilterParams(plain=True, tau_s=2.0))
+    assert tilt_deg(plain, q)[t > 20].mean() == pytest.approx(math.degrees(2.0 * b * math.sqrt(2)), rel=0.05)
+
+
+def test_bias_estimate_is_bounded():
+    t, gyro, accel, _ = static_record(20.0, 200.0, gyro_bias=(math.radians(5.0), 0.0, 0.0))
+    est = estimate(t, gyro, accel, FilterParams(bias_limit_rad_s=math.radians(2.0)))
+    assert np.all(np.abs(est.gyro_bias_rad_s) <= math.radians(2.0) + 1e-15)
+
+
+@pytest.fixture(scope="module", params=[15.0, 30.0, 60.0], ids=lambda b: f"bank{b:.0f}")
+def turn(request):
+    bank = request.param
+    return bank, coordinated_turn(math.radians(bank), 50.0, 200.0, hold_s=40.0, noise=True, seed=int(bank))
+
+
+def test_airspeed_aiding_holds_tilt_through_a_sustained_turn(turn):
+    bank, (t, gyro, accel, q, airspeed, _vel) = turn
+    err = tilt_deg(estimate(t, gyro, accel, FilterParams(), airspeed_m_s=airspeed), q)
+    assert metrics.rmse(err) < 0.2 and err.max() < 0.5  # measured 0.08 / 0.25 at every bank
+    plain = tilt_deg(estimate(t, gyro, accel, FilterParams(plain=True, tau_s=2.0)), q)
+    assert plain.max() > 0.8 * bank  # the paper's problem: the plain filter follows the apparent vertical
+
+
+def test_gps_velocity_aiding_at_5_hz(turn):
+    bank, (t, gyro, accel, q, _airspeed, vel) = turn
+    rng = np.random.default_rng(9)
+    noisy = vel + rng.standard_normal(vel.shape) * 0.1  # 0.1 m/s GPS velocity noise
+    gps = np.where((np.arange(len(t)) % 40 == 0)[:, None], noisy, np.nan)  # 5 Hz
+    est = estimate(t, gyro, accel, FilterParams(), vel_ned_m_s=gps)
+    err = tilt_deg(est, q)
+    assert (est.status & Status.AIDED_VELOCITY).mean() > 0.99
+    assert metrics.rmse(err) < 0.4 and err[t > 5].max() < 2.5  # measured 0.13-0.22 / 0.55-1.76
+
+
+def test_gate_closes_in_a_steep_unaided_turn_and_halves_the_error():
+    t, gyro, accel, q, _, _ = coordinated_turn(math.radians(60.0), 50.0, 200.0, hold_s=40.0, noise=True, seed=1)
+    est = estimate(t, gyro, accel, FilterParams())
+    plain = estimate(t, gyro, accel, FilterParams(plain=True, tau_s=2.0))
+    in_turn = (t > 13.0) & (t < 53.0)
+    assert est.gated[in_turn].mean() > 0.5
+    assert metrics.rmse(tilt_deg(est, q)) < 0.6 * metrics.rmse(tilt_deg(plain, q))  # measured 23.5 vs 42.9
+    err = tilt_deg(est, q)
+    # level again (roll-out ends at t = 56 s): the gate reopens and the tilt is back under 1 degree within
+    # 10 s (measured: 29.6 deg at 62 s, 0.14 at 64 s, 0.04 at 66 s)
+    assert err[t > 65.0].max() < 1.0
+
+
+def test_recovery_rule_bounds_gyro_only_time():
+    """A permanent acceleration: the gate closes, and after gate_recovery_s it is forced open."""
+    rate = 200.0
+    n = int(60 * rate)
+    t = np.arange(n) / rate
+    accel = specific_force_frd(np.tile([1.0, 0, 0, 0], (n, 1)), (0.4 * G, 0.0, 0.0))
+    accel[: int(10 * rate)] = (0.0, 0.0, -G)
+    params = FilterParams(gate_recovery_s=10.0, gate_recovery_on_s=5.0)
+    est = estimate(t, np.zeros((n, 3)), accel, params)
+    gated = est.gated
+    assert gated.any()
+    recovery = (est.status & Status.RECOVERY) > 0
+    first_recovery = np.argmax(recovery)
+    assert recovery.any()
+    run_start = first_recovery - np.argmin(gated[:first_recovery][::-1])  # start of the gated run before it
+    assert t[first_recovery] - t[run_start] == pytest.approx(10.0, abs=0.05)
+    # the longest run of consecutive gated samples never exceeds the recovery time
+    runs = np.diff(np.flatnonzero(np.diff(np.concatenate([[0], gated.astype(int), [0]]))))[::2]
+    assert runs.max() / rate <= 10.0 + 1.0 / rate
+
+
+def test_gate_can_be_switched_off():
+    t, gyro, accel, q, _, _ = coordinated_turn(math.radians(60.0), 50.0, 200.0, hold_s=20.0)
+    assert not estimate(t, gyro, accel, FilterParams(gate_enabled=False)).gated.any()
+
+
+def test_offline_equals_online_on_exact_sensors_and_improves_noisy_ones():
+    t, gyro, accel, q, airspeed, _ = coordinated_turn(math.radians(30.0), 50.0, 200.0, hold_s=10.0)
+    from estimator import estimate_offline
+
+    off = estimate_offline(t, gyro, accel, FilterParams(), airspeed_m_s=airspeed)
+    on_exact = tilt_deg(estimate(t, gyro, accel, FilterParams(), airspeed_m_s=airspeed), q)
+    assert tilt_deg(off, q).max() < max(0.05, 1.2 * on_exact.max())  # negated airspeed keeps the physics right
+    rng = np.random.default_rng(4)
+    noisy_gyro = gyro + rng.standard_normal(gyro.shape) * 0.01
+    noisy_accel = accel + rng.standard_normal(accel.shape) * 0.3
+    on = tilt_deg(estimate(t, noisy_gyro, noisy_accel, FilterParams(), airspeed_m_s=airspeed), q)
+    off = tilt_deg(estimate_offline(t, noisy_gyro, noisy_accel, FilterParams(), airspeed_m_s=airspeed), q)
+    assert metrics.rmse(off) < 0.9 * metrics.rmse(on)

@@ -53,3 +53,51 @@ def test_shipped_demo_trial_is_the_broad_trial(shared_data):
     np.testing.assert_allclose(table.gyro_rad_s, tr.imu.gyro_rad_s, rtol=1e-8, atol=1e-9)
     np.testing.assert_array_equal(scored, tr.movement)
     np.testing.assert_allclose(q_ref, tr.q_ref, rtol=1e-8, atol=1e-8)
+
+
+# The default (gated) filter, the same parameters on every trial. VQF 2.1 online / offlineVQF measured on
+# this machine: 0.60/0.37, 0.80/0.75, 0.47/0.56, 1.72/0.95, 0.61/0.51 (means 0.84 / 0.63). Measured here:
+# online 0.486, 0.791, 0.506, 1.491, 0.618 (mean 0.778); offline 0.352, 0.766, 0.459, 0.945, 0.530 (0.610).
+GATED_ONLINE_MAX_DEG = {
+    "01_undisturbed_slow_rotation_A": 0.51,
+    "06_undisturbed_fast_rotation_A": 0.83,
+    "15_undisturbed_fast_translation_A": 0.517,  # = 1.1 x VQF's 0.47: the per-trial limit
+    "21_undisturbed_fast_combined": 1.56,
+    "24_disturbed_tapping_A": 0.65,
+}
+GATED_OFFLINE_MAX_DEG = {
+    "01_undisturbed_slow_rotation_A": 0.37,
+    "06_undisturbed_fast_rotation_A": 0.80,
+    "15_undisturbed_fast_translation_A": 0.48,
+    "21_undisturbed_fast_combined": 0.99,
+    "24_disturbed_tapping_A": 0.56,
+}
+
+
+@pytest.fixture(scope="module")
+def gated_scores():
+    from conftest import shared_data_file
+
+    from estimator import estimate_offline
+
+    scores = {}
+    for trial in sorted(GATED_ONLINE_MAX_DEG):
+        tr = load_broad_trial(shared_data_file(f"broad/{trial}.mat"))
+        for mode, run in (("online", estimate), ("offline", estimate_offline)):
+            est = run(tr.imu.t_s, tr.imu.gyro_rad_s, tr.imu.accel_m_s2, FilterParams())
+            sc = score_against_reference(est.t_s, est.q, tr.imu.accel_m_s2, tr.imu.t_s, tr.q_ref, tr.movement)
+            scores[trial, mode] = sc["gyrovert"]["inclination_rmse_deg"]
+    return scores
+
+
+@pytest.mark.parametrize("trial", sorted(GATED_ONLINE_MAX_DEG))
+def test_gated_filter_per_trial(gated_scores, trial):
+    assert gated_scores[trial, "online"] < GATED_ONLINE_MAX_DEG[trial]
+    assert gated_scores[trial, "offline"] < GATED_OFFLINE_MAX_DEG[trial]
+
+
+def test_gated_filter_beats_vqf_on_the_means(gated_scores):
+    online = np.mean([gated_scores[t, "online"] for t in GATED_ONLINE_MAX_DEG])
+    offline = np.mean([gated_scores[t, "offline"] for t in GATED_ONLINE_MAX_DEG])
+    assert online < 0.80  # VQF 2.1 online: 0.84
+    assert offline < 0.625  # offlineVQF: 0.63

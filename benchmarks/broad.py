@@ -1,0 +1,146 @@
+"""BROAD benchmark: 6-axis inclination RMSE (deg) of gyrovert next to the filters people already use.
+
+All filters run in this one process on the same five real trials (../shared/data/broad, CC-BY-4.0,
+Laidig et al., Data 6(7):72, 2021) with the BROAD metric over the ``movement`` samples. gyrovert runs in
+its own frames (body FRD / NED, converted by mavlink_bridge.broad); the reference filters run in BROAD's
+z-up frames, as they expect (the inclination metric is the same in both). Same parameters on every trial.
+
+    make bench            # or: .venv/bin/python benchmarks/broad.py
+Needs the bench extra: pip install -e '.[bench]' (vqf, imufusion, ahrs).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from estimator import FilterParams, estimate, estimate_offline, metrics, quaternion  # noqa: E402
+from mavlink_bridge.broad import load_broad_trial  # noqa: E402
+
+DATA = ROOT.parent / "shared" / "data" / "broad"
+TRIALS = ["01_undisturbed_slow_rotation_A", "06_undisturbed_fast_rotation_A", "15_undisturbed_fast_translation_A",
+          "21_undisturbed_fast_combined", "24_disturbed_tapping_A"]
+
+
+def _raw(path: Path) -> dict:
+    from scipy.io import loadmat
+
+    m = loadmat(path)
+    fs = float(np.asarray(m["sampling_rate"]).ravel()[0])
+    return {"gyr": np.ascontiguousarray(m["imu_gyr"], float), "acc": np.ascontiguousarray(m["imu_acc"], float),
+            "q_ref": np.asarray(m["opt_quat"], float), "movement": np.asarray(m["movement"]).ravel() > 0, "fs": fs}
+
+
+def _body_to_earth(q: np.ndarray, acc0: np.ndarray) -> np.ndarray:
+    """Return q as body -> earth (z-up): conjugate it if it maps the first accelerometer sample away from +z."""
+    up = quaternion.rotate_array(q[:1], acc0[None])[0]
+    return q if up[2] > 0 else quaternion.conjugate_array(q)
+
+
+def vqf_online(d):
+    import vqf
+
+    return vqf.VQF(1.0 / d["fs"]).updateBatch(d["gyr"], d["acc"])["quat6D"]
+
+
+def vqf_offline(d):
+    import vqf
+
+    return vqf.offlineVQF(d["gyr"], d["acc"], None, 1.0 / d["fs"])["quat6D"]
+
+
+def fusion(d):
+    """x-io Fusion with acceleration rejection and gyro offset correction (its documented example settings)."""
+    import imufusion
+
+    ahrs = imufusion.Ahrs()
+    s = imufusion.AhrsSettings()
+    s.convention = imufusion.CONVENTION_NWU
+    s.gain = 0.5
+    s.gyroscope_range = 2000.0
+    s.acceleration_rejection = 10.0
+    s.rejection_timeout = 5.0
+    s.sample_rate = d["fs"]
+    ahrs.set_settings(s)
+    bias = imufusion.Bias()
+    bias_settings = imufusion.BiasSettings()
+    bias_settings.sample_rate = d["fs"]
+    bias.set_settings(bias_settings)
+    g = np.degrees(d["gyr"])
+    a = d["acc"] / 9.81
+    out = np.empty((len(g), 4))
+    for i in range(len(g)):
+        ahrs.update_no_magnetometer(bias.update(g[i]), a[i])
+        out[i] = ahrs.get_quaternion()
+    return out
+
+
+def madgwick(d):
+    from ahrs.filters import Madgwick
+
+    q = Madgwick(gyr=d["gyr"], acc=d["acc"], frequency=d["fs"]).Q
+    return _body_to_earth(q, d["acc"][0])
+
+
+def _score(q, q_ref, movement):
+    return metrics.rmse(np.degrees(metrics.inclination_error_rad(q, q_ref)), movement)
+
+
+def main() -> int:
+    if not DATA.exists():
+        print(f"BROAD data not found at {DATA} (it lives in ../shared/data on the project's machines)")
+        return 1
+    columns = ["gyrovert online", "gyrovert offline", "VQF online", "offlineVQF", "Fusion", "Madgwick",
+               "plain tau=2 s"]
+    rows = {}
+    seconds = dict.fromkeys(columns, 0.0)
+    for trial in TRIALS:
+        tr = load_broad_trial(DATA / f"{trial}.mat")
+        d = _raw(DATA / f"{trial}.mat")
+        imu = tr.imu
+        runs = {
+            "gyrovert online": lambda: (estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2).q, tr.q_ref),
+            "gyrovert offline": lambda: (estimate_offline(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2).q, tr.q_ref),
+            "VQF online": lambda: (vqf_online(d), d["q_ref"]),
+            "offlineVQF": lambda: (vqf_offline(d), d["q_ref"]),
+            "Fusion": lambda: (fusion(d), d["q_ref"]),
+            "Madgwick": lambda: (madgwick(d), d["q_ref"]),
+            "plain tau=2 s": lambda: (estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2,
+                                               FilterParams(plain=True, tau_s=2.0)).q, tr.q_ref),
+        }
+        rows[trial] = {}
+        for name, run in runs.items():
+            t0 = time.perf_counter()
+            try:
+                q, q_ref = run()
+                rows[trial][name] = _score(q, q_ref, tr.movement)
+            except ImportError as exc:
+                rows[trial][name] = float("nan")
+                print(f"  {name}: not installed ({exc.name}); pip install -e '.[bench]'", file=sys.stderr)
+            seconds[name] += time.perf_counter() - t0
+        print(f"  {trial} done", file=sys.stderr)
+
+    print("\n6-axis inclination RMSE [deg] over the BROAD movement samples (same parameters on every trial)\n")
+    print("| trial | " + " | ".join(columns) + " |")
+    print("|---|" + "---|" * len(columns))
+    for trial in TRIALS:
+        print(f"| {trial[:2]} | " + " | ".join(f"{rows[trial][c]:.3f}" for c in columns) + " |")
+    means = {c: float(np.mean([rows[t][c] for t in TRIALS])) for c in columns}
+    print("| **mean** | " + " | ".join(f"**{means[c]:.3f}**" for c in columns) + " |")
+    print("\nratios: gyrovert online / VQF online = "
+          f"{means['gyrovert online'] / means['VQF online']:.3f}; gyrovert offline / offlineVQF = "
+          f"{means['gyrovert offline'] / means['offlineVQF']:.3f}")
+    worst = max(rows[t]["gyrovert online"] / rows[t]["VQF online"] for t in TRIALS)
+    print(f"worst trial, gyrovert online / VQF online: {worst:.3f} (limit 1.10)")
+    print("run time over the five trials [s]: " + ", ".join(f"{c} {seconds[c]:.1f}" for c in columns))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -92,6 +92,21 @@ def _score(q, q_ref, movement):
     return metrics.rmse(np.degrees(metrics.inclination_error_rad(q, q_ref)), movement)
 
 
+def _runs(tr, d) -> dict:
+    """name -> a call returning (q, the reference in that filter's frames)."""
+    imu = tr.imu
+    return {
+        "gyrovert online": lambda: (estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2).q, tr.q_ref),
+        "gyrovert offline": lambda: (estimate_offline(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2).q, tr.q_ref),
+        "VQF online": lambda: (vqf_online(d), d["q_ref"]),
+        "offlineVQF": lambda: (vqf_offline(d), d["q_ref"]),
+        "Fusion": lambda: (fusion(d), d["q_ref"]),
+        "Madgwick": lambda: (madgwick(d), d["q_ref"]),
+        "plain tau=2 s": lambda: (estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2,
+                                           FilterParams(plain=True, tau_s=2.0)).q, tr.q_ref),
+    }
+
+
 def main() -> int:
     if not DATA.exists():
         print(f"BROAD data not found at {DATA} (it lives in ../shared/data on the project's machines)")
@@ -103,17 +118,7 @@ def main() -> int:
     for trial in TRIALS:
         tr = load_broad_trial(DATA / f"{trial}.mat")
         d = _raw(DATA / f"{trial}.mat")
-        imu = tr.imu
-        runs = {
-            "gyrovert online": lambda: (estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2).q, tr.q_ref),
-            "gyrovert offline": lambda: (estimate_offline(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2).q, tr.q_ref),
-            "VQF online": lambda: (vqf_online(d), d["q_ref"]),
-            "offlineVQF": lambda: (vqf_offline(d), d["q_ref"]),
-            "Fusion": lambda: (fusion(d), d["q_ref"]),
-            "Madgwick": lambda: (madgwick(d), d["q_ref"]),
-            "plain tau=2 s": lambda: (estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2,
-                                               FilterParams(plain=True, tau_s=2.0)).q, tr.q_ref),
-        }
+        runs = _runs(tr, d)
         rows[trial] = {}
         for name, run in runs.items():
             t0 = time.perf_counter()

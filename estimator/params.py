@@ -46,7 +46,8 @@ class FilterParams:
     tau_s: float | None = None
     """Complementary-filter time constant ``tau`` in s (eq. 2): the accelerometer tilt is low-passed with
     ``1 / (1 + p tau)``, the gyro path high-passed with ``p tau / (1 + p tau)``. Per sample the gain is
-    ``k = tau / (tau + T0)`` with that sample's own ``T0`` (eq. 8). Default: see the class docstring."""
+    ``k = tau / (tau + T0)`` with that sample's own ``T0`` (eq. 8). Default None: the plain filter then takes
+    eq. (7) from the noise figures, else 2.0 s; the gated filter adapts ``tau`` (given, it is fixed)."""
 
     gyro_arw_rad_sqrt_s: float | None = None
     """Gyro angle random walk ``N_ARW`` in rad/sqrt(s) (white rate-noise density). With

@@ -66,3 +66,20 @@ def params_from_args(args: argparse.Namespace) -> FilterParams:
             given[f.name] = value
     given = {k: (tuple(v) if isinstance(v, list) else v) for k, v in given.items()}
     return FilterParams(**given)
+
+
+def parameters_markdown() -> str:
+    """The README's parameter table, generated from the FilterParams declaration (tests keep them equal)."""
+    docs = FilterParams.field_docs()
+    defaults = FilterParams()
+    lines = ["| parameter (`--flag`, config key) | default | meaning |", "|---|---|---|"]
+    for f in dataclasses.fields(FilterParams):
+        flag = ALIASES.get(f.name, f"--{f.name.replace('_', '-')}")
+        value = getattr(defaults, f.name)
+        shown = "None" if value is None else (f"{value:.6g}" if isinstance(value, float) else str(value))
+        lines.append(f"| `{flag}`, `{f.name}` | {shown} | {docs[f.name].replace('|', '/')} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # python -m mavlink_bridge.filter_options  -> the README table
+    print(parameters_markdown())

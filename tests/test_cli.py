@@ -111,3 +111,12 @@ def test_config_file_and_override(imu_csv, tmp_path):
     cfg.write_text("[filter]\ntau = 0.75\n")
     p = run("replay", path, "--config", cfg, check=False)
     assert p.returncode == 2 and "unknown [filter] key(s) tau" in p.stderr
+
+
+def test_readme_parameter_table_is_the_declaration():
+    from conftest import ROOT
+
+    from mavlink_bridge.filter_options import parameters_markdown
+
+    assert parameters_markdown() in (ROOT / "README.md").read_text(), \
+        "README's parameter table is stale: paste the output of python -m mavlink_bridge.filter_options"

@@ -28,7 +28,9 @@ def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
         if f.name in ALIASES:
             flags.insert(0, ALIASES[f.name])
         kwargs: dict = {"dest": f"param_{f.name}", "default": None, "help": docs[f.name].replace("%", "%%")}
-        if f.name == "initial_gyro_bias_rad_s":
+        if f.type in ("bool", bool):
+            kwargs.update(action=argparse.BooleanOptionalAction)
+        elif f.name == "initial_gyro_bias_rad_s":
             kwargs.update(nargs=3, type=float, metavar=("BX", "BY", "BZ"))
         else:
             kwargs.update(type=float, metavar="X")
@@ -64,3 +66,20 @@ def params_from_args(args: argparse.Namespace) -> FilterParams:
             given[f.name] = value
     given = {k: (tuple(v) if isinstance(v, list) else v) for k, v in given.items()}
     return FilterParams(**given)
+
+
+def parameters_markdown() -> str:
+    """The README's parameter table, generated from the FilterParams declaration (tests keep them equal)."""
+    docs = FilterParams.field_docs()
+    defaults = FilterParams()
+    lines = ["| parameter (`--flag`, config key) | default | meaning |", "|---|---|---|"]
+    for f in dataclasses.fields(FilterParams):
+        flag = ALIASES.get(f.name, f"--{f.name.replace('_', '-')}")
+        value = getattr(defaults, f.name)
+        shown = "None" if value is None else (f"{value:.6g}" if isinstance(value, float) else str(value))
+        lines.append(f"| `{flag}`, `{f.name}` | {shown} | {docs[f.name].replace('|', '/')} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":  # python -m mavlink_bridge.filter_options  -> the README table
+    print(parameters_markdown())

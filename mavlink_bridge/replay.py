@@ -40,6 +40,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="for a telemetry log spanning several autopilot boots: which one (default: the longest)")
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="logs replayed in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--offline", action="store_true",
+                   help="acausal estimate for log analysis: a forward and a backward pass, using the future too")
     add_filter_arguments(p)
 
 
@@ -105,11 +107,11 @@ def _write_output(path: Path, est) -> None:
     write_estimate_csv(path, est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
         "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
         "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1],
-        "bias_z": est.gyro_bias_rad_s[:, 2]})
+        "bias_z": est.gyro_bias_rad_s[:, 2], "tau": est.tau_s})
 
 
 def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
-                reference: Path | None = None):
+                reference: Path | None = None, offline: bool = False):
     """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
     from .csv_contract import read_attitude_csv
     from .logs import LogFormatError, ReferenceAttitude, read_log
@@ -121,7 +123,7 @@ def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report:
     if reference is not None:
         t_ref, q_ref, _, _ = read_attitude_csv(reference)
         log.reference = ReferenceAttitude(t_ref, q_ref, f"{reference}")
-    r = replay_log(log, params)
+    r = replay_log(log, params, offline=offline)
     if output is not None:
         _write_output(output, r.estimate)
         r.summary["output"] = str(output)
@@ -132,12 +134,12 @@ def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report:
     return r.summary, r
 
 
-def _job(path: Path, params, imu, boot, output, report) -> dict:
+def _job(path: Path, params, imu, boot, output, report, offline=False) -> dict:
     """One log of a many-log run, in a worker process: errors become a row, never a crash."""
     from .logs import LogFormatError
 
     try:
-        return _replay_one(path, params, imu, boot, output, report)[0]
+        return _replay_one(path, params, imu, boot, output, report, offline=offline)[0]
     except (LogFormatError, OSError) as exc:
         return {"log": str(path), "error": str(exc)}
 
@@ -175,7 +177,7 @@ def _run_many(args: argparse.Namespace) -> int:
         args.output.mkdir(parents=True, exist_ok=True)
     jobs = [(p, params, args.imu, args.boot,
              args.output / f"{stems[p]}.estimate.csv" if args.output else None,
-             args.report / stems[p] if args.report else None) for p in args.inputs]
+             args.report / stems[p] if args.report else None, args.offline) for p in args.inputs]
     summaries: dict[Path, dict] = {}
     _progress(0, len(jobs), "")
     if args.jobs == 1:
@@ -213,7 +215,8 @@ def _run_log(args: argparse.Namespace) -> int:
         return 2
     path = args.inputs[0]
     try:
-        summary, _ = _replay_one(path, params, args.imu, args.boot, args.output, args.report, args.reference)
+        summary, _ = _replay_one(path, params, args.imu, args.boot, args.output, args.report, args.reference,
+                                 offline=args.offline)
     except (LogFormatError, CsvContractError, OSError) as exc:
         print(f"gyrovert replay: {exc}", file=sys.stderr)
         return 1 if isinstance(exc, LogFormatError) else 2
@@ -231,7 +234,7 @@ def _run_log(args: argparse.Namespace) -> int:
 def _run_csv(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from estimator import estimate
+    from estimator import Status, estimate, estimate_offline
 
     from .csv_contract import CsvContractError, read_attitude_csv, read_imu_csv
 
@@ -250,9 +253,12 @@ def _run_csv(args: argparse.Namespace) -> int:
         print(f"gyrovert replay: {args.input}: no usable sample ({report.summary()})", file=sys.stderr)
         return 1
 
-    est = estimate(table.t_s, table.gyro_rad_s, table.accel_m_s2, params)
+    run_filter = estimate_offline if args.offline else estimate
+    est = run_filter(table.t_s, table.gyro_rad_s, table.accel_m_s2, params, airspeed_m_s=table.airspeed_m_s,
+                     vel_ned_m_s=table.vel_ned_m_s)
     if args.output:
         _write_output(args.output, est)
+    dt = np.diff(table.t_s, prepend=table.t_s[0])
 
     duration = float(table.t_s[-1] - table.t_s[0])
     summary = {
@@ -263,7 +269,14 @@ def _run_csv(args: argparse.Namespace) -> int:
         "skipped_by_reason": report.skipped,
         "filter_samples_skipped": est.final_state.samples_skipped,
         "filter_resets": est.final_state.resets,
-        "tau_s": params.resolved_tau_s,
+        "filter": "plain" if params.plain else "gated",
+        "mode": "offline" if args.offline else "online",
+        "tau_s": params.resolved_tau_s if not params.adaptive_tau else None,
+        "tau_median_s": float(np.median(est.tau_s)),
+        "time_gated_s": float(dt[(est.status & Status.GATED) > 0].sum()),
+        "time_at_rest_s": float(dt[(est.status & Status.AT_REST) > 0].sum()),
+        "aided_samples": int(np.count_nonzero(est.status & (Status.AIDED_AIRSPEED | Status.AIDED_VELOCITY))),
+        "final_gyro_bias_rad_s": list(est.final_state.gyro_bias_rad_s),
         "predicted_tilt_sigma_deg": float(np.degrees(params.predicted_tilt_sigma_rad)),
         "output": str(args.output) if args.output else None,
     }
@@ -276,8 +289,11 @@ def _run_csv(args: argparse.Namespace) -> int:
         print(json.dumps(summary, allow_nan=True))
         return 0
     print(f"gyrovert replay: {args.input}: {report.summary()}")
-    print(f"  {len(table)} samples over {duration:.1f} s, tau = {params.resolved_tau_s:.3g} s, "
-          f"filter skipped {est.final_state.samples_skipped}, resets {est.final_state.resets}")
+    tau_text = (f"tau = {params.resolved_tau_s:.3g} s" if not params.adaptive_tau
+                else f"adaptive tau, median {summary['tau_median_s']:.2f} s")
+    print(f"  {len(table)} samples over {duration:.1f} s, {summary['filter']} filter {summary['mode']}, {tau_text}, "
+          f"gated {summary['time_gated_s']:.1f} s, filter skipped {est.final_state.samples_skipped}, "
+          f"resets {est.final_state.resets}")
     if args.output:
         print(f"  wrote {args.output}")
     if ref is not None:

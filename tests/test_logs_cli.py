@@ -20,7 +20,7 @@ def test_replay_a_log_writes_the_estimate_and_a_report(tmp_path):
     assert "Difference from the autopilot's attitude" in p.stdout and "| gyrovert |" in p.stdout
     summary = json.loads((rep / "summary.json").read_text())
     assert summary["autopilot"] == "ArduCopter V4.0.3" and summary["samples"] == 2055
-    assert 0 < summary["difference"]["inclination_rms_deg"] < 1.6
+    assert 0 < summary["difference"]["inclination_rms_deg"] < 1.25
     assert summary["autopilot_clip_events"] >= 0 and len(summary["vibration_rms_m_s2"]) == 3
     assert (rep / "attitude.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "# gyrovert replay" in (rep / "summary.md").read_text()

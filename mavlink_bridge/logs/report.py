@@ -38,11 +38,9 @@ class Replay:
     summary: dict
 
 
-def _aiding_kwargs(log: LogRead) -> tuple[dict, list[str]]:
-    """The aiding keywords :func:`estimator.estimate` accepts (it gains them as the accuracy work lands)."""
-    from estimator import estimate
-
-    accepted = inspect.signature(estimate).parameters
+def _aiding_kwargs(log: LogRead, run_filter) -> tuple[dict, list[str]]:
+    """The aiding keywords the estimator accepts, with the log's airspeed and NED velocity."""
+    accepted = inspect.signature(run_filter).parameters
     kwargs, used = {}, []
     for key, values in (("airspeed_m_s", log.imu.airspeed_m_s), ("vel_ned_m_s", log.imu.vel_ned_m_s)):
         if values is not None and np.isfinite(values).any():
@@ -53,8 +51,12 @@ def _aiding_kwargs(log: LogRead) -> tuple[dict, list[str]]:
 
 
 def _gated_mask(status: np.ndarray) -> np.ndarray:
+    """Where the accelerometer correction was off: the gate's own bit when the estimator has one,
+    else any initialised step without the accelerometer (and not a reset)."""
     from estimator import Status
 
+    if hasattr(Status, "GATED"):
+        return (status & Status.GATED) > 0
     used = (status & Status.ACCEL_USED) > 0
     initialised = (status & Status.INITIALISED) > 0
     reset = (status & Status.RESET) > 0
@@ -71,13 +73,19 @@ def _finite_or_none(x):
     return x
 
 
-def replay_log(log: LogRead, params=None) -> Replay:
-    from estimator import FilterParams, accel_tilt_array, estimate, quaternion
+def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
+    """Run the estimator over the log (``offline``: the forward-backward estimate, when the estimator
+    has one) and compare it with the log's reference."""
+    import estimator
+    from estimator import FilterParams, accel_tilt_array, quaternion
 
     params = params if params is not None else FilterParams()
     t = log.imu.t_s
-    kwargs, aiding_used = _aiding_kwargs(log)
-    est = estimate(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, **kwargs)
+    run_filter = getattr(estimator, "estimate_offline", None) if offline else estimator.estimate
+    if run_filter is None:
+        raise ValueError("this estimator has no offline mode (estimator.estimate_offline)")
+    kwargs, aiding_used = _aiding_kwargs(log, run_filter)
+    est = run_filter(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, **kwargs)
     roll_a, pitch_a = accel_tilt_array(log.imu.accel_m_s2)
     q_acc = quaternion.from_euler_array(roll_a, pitch_a, np.zeros_like(roll_a))
     gated = _gated_mask(est.status)
@@ -97,6 +105,9 @@ def replay_log(log: LogRead, params=None) -> Replay:
         "skipped": log.counts.skipped,
         "notes": log.counts.notes,
         "tau_s": params.resolved_tau_s,
+        "tau_median_s": float(np.median(est.tau_s)) if hasattr(est, "tau_s") and len(t) else params.resolved_tau_s,
+        "filter": "plain" if getattr(params, "plain", False) else "gated",
+        "mode": "offline" if offline else "online",
         "aiding_available": [k for k, v in (("airspeed_m_s", log.imu.airspeed_m_s),
                                             ("vel_ned_m_s", log.imu.vel_ned_m_s))
                              if v is not None and np.isfinite(v).any()],
@@ -137,7 +148,8 @@ def markdown_summary(s: dict) -> str:
              f"- log: `{s['log']}` ({s['format']}, {s['autopilot']})",
              f"- IMU: {s['imu']}; {s['samples']} samples at {s['imu_rate_hz'] or float('nan'):.1f} Hz over "
              f"{s['duration_s']:.1f} s (instances in the log: {s['imu_instances']})",
-             f"- filter: tau = {s['tau_s']:.3g} s; aiding used: {', '.join(s['aiding_used']) or 'none'} "
+             f"- filter: {s['filter']}, {s['mode']}, median tau {s['tau_median_s']:.3g} s; "
+             f"aiding used: {', '.join(s['aiding_used']) or 'none'} "
              f"(in the log: {', '.join(s['aiding_available']) or 'none'})",
              f"- accelerometer correction off (gated): {s['gated_s']:.1f} s ({100 * s['gated_fraction']:.1f} %)",
              f"- filter skipped {s['filter_samples_skipped']} samples, {s['filter_resets']} resets",

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from estimator import metrics
+from estimator import Status, metrics
 
 
 def plot_attitude(result, path: Path) -> None:
@@ -43,6 +43,10 @@ def plot_attitude(result, path: Path) -> None:
     ax[2].legend(loc="upper right", fontsize=7, ncol=3)
     ax[3].plot(t, est.accel_weight, "C0", lw=0.8, label="gyrovert accel weight 1-k")
     ax[3].set_ylabel("accel weight")
+    gated = (np.asarray(est.status) & Status.GATED) != 0
+    if gated.any():
+        top = max(float(np.nanmax(est.accel_weight)), 1e-6)
+        ax[3].fill_between(t, 0, top, where=gated, color="C1", alpha=0.3, step="mid", label="gate closed")
     ax[3].set_xlabel("t [s] (grey: manoeuvre)")
     ax[3].legend(loc="upper right", fontsize=8)
     f = result.flight

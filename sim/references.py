@@ -13,6 +13,7 @@ unavailable with the reason, never raised.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 from collections.abc import Callable
 
@@ -80,10 +81,10 @@ def fusion_quaternions(t_s, gyro_rad_s, accel_m_s2, **_) -> np.ndarray:
 
 
 def plain_params() -> FilterParams:
-    """The plain ungated filter: ``FilterParams.plain()`` once the estimator has one, else the defaults
-    (which, before the acceleration gate exists, are the plain filter)."""
-    plain = getattr(FilterParams, "plain", None)
-    return plain() if callable(plain) else FilterParams()
+    """The plain ungated filter (the paper's eq. 8: no gate, no bias estimation, no aiding)."""
+    if "plain" in {f.name for f in dataclasses.fields(FilterParams)}:
+        return FilterParams(plain=True)
+    return FilterParams()  # an estimator without the gate: its default is the plain filter
 
 
 def estimate_accepts_aiding() -> bool:

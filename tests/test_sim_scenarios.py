@@ -13,17 +13,18 @@ from sim.bench import run_bench
 from sim.scenarios import SCENARIOS
 
 # (tilt RMSE over the run, tilt max over the run) in degrees, measured with jsbsim 1.3.3, vqf 2.1.2,
-# imufusion 1.3.3 and the foundation's plain filter (tau = 2 s). gyrovert may only get better;
-# a reference that gets worse means the bench changed.
+# imufusion 1.3.3, gyrovert's gated filter (default FilterParams, unaided and aided by the bench's
+# airspeed and GPS velocity) and the plain filter (plain=True), as merged from main at 9715e73..8b95b12.
+# gyrovert may only get better; a reference that gets worse means the bench changed.
 MEASURED = {
-    "turn15": {"gyrovert": (11.47, 15.2), "plain": (11.47, 15.2), "vqf": (11.42, 15.5), "fusion": (11.47, 15.2), "accel_only": (12.01, 16.4)},  # noqa: E501
-    "turn30": {"gyrovert": (22.56, 29.7), "plain": (22.56, 29.7), "vqf": (22.95, 30.8), "fusion": (22.25, 29.7), "accel_only": (23.84, 32.4)},  # noqa: E501
-    "turn60": {"gyrovert": (42.19, 55.2), "plain": (42.19, 55.2), "vqf": (45.22, 57.9), "fusion": (36.91, 54.8), "accel_only": (47.63, 64.5)},  # noqa: E501
-    "pullup": {"gyrovert": (29.97, 67.5), "plain": (29.97, 67.5), "vqf": (37.35, 99.1), "fusion": (29.45, 58.7), "accel_only": (33.47, 72.0)},  # noqa: E501
-    "accel": {"gyrovert": (23.04, 36.7), "plain": (23.04, 36.7), "vqf": (24.09, 39.1), "fusion": (19.68, 33.1), "accel_only": (26.37, 39.7)},  # noqa: E501
-    "takeoff": {"gyrovert": (5.99, 8.5), "plain": (5.99, 8.5), "vqf": (5.38, 8.1), "fusion": (5.99, 8.5), "accel_only": (6.22, 9.0)},  # noqa: E501
-    "rollrev": {"gyrovert": (23.79, 50.3), "plain": (23.79, 50.3), "vqf": (32.99, 54.7), "fusion": (17.74, 47.9), "accel_only": (47.14, 142.2)},  # noqa: E501
-    "turbulence": {"gyrovert": (2.00, 3.8), "plain": (2.00, 3.8), "vqf": (1.87, 3.3), "fusion": (1.95, 3.8), "accel_only": (4.22, 15.9)},  # noqa: E501
+    "turn15": {"gyrovert": (12.13, 16.3), "gyrovert_aided": (0.41, 0.7), "plain": (11.47, 15.2), "vqf": (11.42, 15.5), "fusion": (11.47, 15.2), "accel_only": (12.01, 16.4)},  # noqa: E501
+    "turn30": {"gyrovert": (24.95, 31.4), "gyrovert_aided": (0.42, 0.9), "plain": (22.56, 29.7), "vqf": (22.95, 30.8), "fusion": (22.25, 29.7), "accel_only": (23.84, 32.4)},  # noqa: E501
+    "turn60": {"gyrovert": (26.44, 40.3), "gyrovert_aided": (0.66, 1.1), "plain": (42.19, 55.2), "vqf": (45.22, 57.9), "fusion": (36.91, 54.8), "accel_only": (47.63, 64.5)},  # noqa: E501
+    "pullup": {"gyrovert": (3.88, 6.0), "gyrovert_aided": (0.56, 0.9), "plain": (29.97, 67.5), "vqf": (37.35, 99.1), "fusion": (29.45, 58.7), "accel_only": (33.47, 72.0)},  # noqa: E501
+    "accel": {"gyrovert": (17.00, 23.9), "gyrovert_aided": (0.56, 1.0), "plain": (23.04, 36.7), "vqf": (24.09, 39.1), "fusion": (19.68, 33.1), "accel_only": (26.37, 39.7)},  # noqa: E501
+    "takeoff": {"gyrovert": (6.12, 8.6), "gyrovert_aided": (1.74, 3.1), "plain": (5.99, 8.5), "vqf": (5.38, 8.1), "fusion": (5.99, 8.5), "accel_only": (6.22, 9.0)},  # noqa: E501
+    "rollrev": {"gyrovert": (29.11, 45.3), "gyrovert_aided": (0.68, 1.2), "plain": (23.79, 50.3), "vqf": (32.99, 54.7), "fusion": (17.74, 47.9), "accel_only": (47.14, 142.2)},  # noqa: E501
+    "turbulence": {"gyrovert": (1.51, 2.8), "gyrovert_aided": (0.66, 0.8), "plain": (2.00, 3.8), "vqf": (1.87, 3.3), "fusion": (1.95, 3.8), "accel_only": (4.22, 15.9)},  # noqa: E501
 }
 
 _cache: dict[str, object] = {}
@@ -43,8 +44,9 @@ def test_every_scenario_has_a_regression_entry():
 def test_scenario_scores_stay_within_the_measured_thresholds(name):
     res = _run(name)
     for est, (rmse, mx) in MEASURED[name].items():
-        if est in res.unavailable:
+        if est in res.unavailable and est in ("vqf", "fusion"):
             pytest.skip(f"{est}: {res.unavailable[est]}")
+        assert est in res.scores, f"{est} did not run: {res.unavailable.get(est)}"
         s = res.scores[est]
         assert s["tilt_rmse_run_deg"] <= 1.15 * rmse + 0.3, f"{name} {est}: RMSE {s['tilt_rmse_run_deg']:.2f}"
         assert s["tilt_max_run_deg"] <= 1.15 * mx + 0.5, f"{name} {est}: max {s['tilt_max_run_deg']:.2f}"

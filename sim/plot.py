@@ -25,10 +25,11 @@ def plot_attitude(result, path: Path) -> None:
         a.axvspan(a0, a1, color="0.92", zorder=0)
     from estimator import quaternion
 
+    label = "gyrovert (aided)" if "gyrovert_aided" in result.scores else "gyrovert"
     r_acc, p_acc, _ = quaternion.to_euler_array(q_acc) if q_acc is not None else (None, None, None)
     for i, (name, est_angle, acc_angle) in enumerate((("roll", est.roll_rad, r_acc), ("pitch", est.pitch_rad, p_acc))):
         ax[i].plot(t, np.degrees(euler_true[:, i]), "k", lw=1.5, label="truth (JSBSim)")
-        ax[i].plot(t, np.degrees(est_angle), "C0", lw=1, label="gyrovert")
+        ax[i].plot(t, np.degrees(est_angle), "C0", lw=1, label=label)
         if acc_angle is not None:
             ax[i].plot(t, np.degrees(acc_angle), "C3", lw=0.5, alpha=0.5, label="accelerometer only")
         ax[i].set_ylabel(f"{name} [deg]")
@@ -41,7 +42,7 @@ def plot_attitude(result, path: Path) -> None:
     ax[2].set_ylim(1e-2, 100)
     ax[2].set_ylabel("tilt error [deg]")
     ax[2].legend(loc="upper right", fontsize=7, ncol=3)
-    ax[3].plot(t, est.accel_weight, "C0", lw=0.8, label="gyrovert accel weight 1-k")
+    ax[3].plot(t, est.accel_weight, "C0", lw=0.8, label=f"{label} accel weight 1-k")
     ax[3].set_ylabel("accel weight")
     gated = (np.asarray(est.status) & Status.GATED) != 0
     if gated.any():

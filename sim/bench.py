@@ -64,8 +64,8 @@ def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "
               imu_overrides: dict | None = None,
               progress: Callable[[float, float], None] | None = None) -> BenchResult:
     """Fly, measure, estimate, score. Missing optional reference packages are recorded, not raised."""
+    model = preset(imu_preset, **(imu_overrides or {}))  # bad presets fail before the flight
     flight = fly(get_scenario(scenario), aircraft, duration_s, rate_hz, progress=progress)
-    model = preset(imu_preset, **(imu_overrides or {}))
     imu = simulate_imu(flight.t_s, flight.gyro_rad_s, flight.specific_force_m_s2, model, seed)
     kept = imu.kept
     aiding = simulate_aiding(imu.t_s, flight.airspeed_m_s[kept], flight.vel_ned_m_s[kept],

@@ -34,6 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vibration", metavar="G,HZ",
                    help="add an engine vibration sinusoid: amplitude in g along body z, frequency in Hz")
     p.add_argument("--no-plot", action="store_true", help="skip attitude.png")
+    # Room for `--mavlink URL` (sim/virtual_fc.py, built separately): it would stream the same
+    # ImuRecord / Aiding that run_bench produces (sim.bench: fly -> simulate_imu -> simulate_aiding)
+    # over a live link instead of, or besides, writing DIR.
     add_filter_arguments(p)
 
 

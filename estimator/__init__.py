@@ -6,6 +6,7 @@ Frames: body FRD, earth NED; quaternions Hamilton ``[w, x, y, z]``, body -> NED;
 """
 
 from . import metrics, quaternion, tuning
+from ._compiled import backend
 from .batch import Estimate, estimate, estimate_offline
 from .complementary import ComplementaryFilter
 from .constants import STANDARD_GRAVITY_M_S2
@@ -27,6 +28,7 @@ __all__ = [
     "STANDARD_GRAVITY_M_S2",
     "Status",
     "accel_tilt",
+    "backend",
     "accel_tilt_array",
     "accel_tilt_sigma_rad",
     "estimate",

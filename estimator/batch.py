@@ -8,6 +8,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import kernel as K
+from ._compiled import compiled
 from .complementary import coefficients, initial_state_vector, state_from_vector, state_to_vector
 from .params import FilterParams
 from .quaternion import conjugate_array, multiply_array, rotate_array, to_euler_array
@@ -59,12 +60,14 @@ def _as_columns(name: str, values, n: int, width: int) -> np.ndarray:
 
 
 def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
-             initial_state: FilterState | None = None, *, airspeed_m_s=None, vel_ned_m_s=None) -> Estimate:
+             initial_state: FilterState | None = None, *, airspeed_m_s=None, vel_ned_m_s=None,
+             backend: str | None = None) -> Estimate:
     """Run the filter over a whole record; the same numbers as calling ``update`` per sample.
 
     ``t_s`` (N,) in s, ``gyro_rad_s`` (N, 3) in rad/s, ``accel_m_s2`` (N, 3) specific force in m/s^2,
     body FRD. Optional aiding: ``airspeed_m_s`` (N,) and ``vel_ned_m_s`` (N, 3), NaN at samples where not
     measured. ``initial_state`` resumes from a saved :class:`FilterState` (split-and-resume equals one run).
+    ``backend``: None / "auto" (compiled when numba is installed), "python" or "numba"; the same numbers.
     """
     params = params if params is not None else FilterParams()
     t = np.asarray(t_s, dtype=float).reshape(-1)
@@ -77,13 +80,21 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
     c = coefficients(params)
     s = state_to_vector(initial_state, c) if initial_state is not None else initial_state_vector(params)
     out = np.empty((n, K.S_IW))
-    step = K.step
-    rows = np.column_stack([t, gyro, accel, airspeed, vel]).tolist()
     tau_col = np.empty(n)
-    for i, row in enumerate(rows):
-        step(s, c, *row)
-        out[i] = s[:K.S_IW]
-        tau_col[i] = s[K.S_TAU]
+    fast = compiled(backend)
+    if fast is not None:
+        s = np.array(s, dtype=np.float64)
+        f64 = np.float64
+        fast.run_batch(s, np.array(c, dtype=f64), np.ascontiguousarray(t, dtype=f64),
+                       np.ascontiguousarray(gyro, dtype=f64), np.ascontiguousarray(accel, dtype=f64),
+                       np.ascontiguousarray(airspeed, dtype=f64), np.ascontiguousarray(vel, dtype=f64), out, tau_col)
+    else:
+        step = K.step
+        rows = np.column_stack([t, gyro, accel, airspeed, vel]).tolist()
+        for i, row in enumerate(rows):
+            step(s, c, *row)
+            out[i] = s[:K.S_IW]
+            tau_col[i] = s[K.S_TAU]
 
     q = out[:, K.S_QW:K.S_QZ + 1].copy()
     roll, pitch, yaw = to_euler_array(q)
@@ -110,7 +121,7 @@ def _up_in_body(q: np.ndarray) -> np.ndarray:
 
 
 def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None, *, airspeed_m_s=None,
-                     vel_ned_m_s=None) -> Estimate:
+                     vel_ned_m_s=None, backend: str | None = None) -> Estimate:
     """Acausal estimate for log analysis: uses the future as well as the past.
 
     A forward pass and a backward pass (time reversed) of the same filter; each sample's inclination is the
@@ -124,14 +135,15 @@ def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = 
     n = t.shape[0]
     gyro = _as_columns("gyro_rad_s", gyro_rad_s, n, 3)
     accel = _as_columns("accel_m_s2", accel_m_s2, n, 3)
-    fwd = estimate(t, gyro, accel, params, airspeed_m_s=airspeed_m_s, vel_ned_m_s=vel_ned_m_s)
+    fwd = estimate(t, gyro, accel, params, airspeed_m_s=airspeed_m_s, vel_ned_m_s=vel_ned_m_s, backend=backend)
     if n < 2:
         return fwd
     t_back = t[-1] - t[::-1]
     gyro_back = -np.concatenate([gyro[-1:], gyro[:0:-1]], axis=0)
     as_back = None if airspeed_m_s is None else -np.asarray(airspeed_m_s, float)[::-1]
     vel_back = None if vel_ned_m_s is None else -np.asarray(vel_ned_m_s, float)[::-1]
-    bwd = estimate(t_back, gyro_back, accel[::-1], params, airspeed_m_s=as_back, vel_ned_m_s=vel_back)
+    bwd = estimate(t_back, gyro_back, accel[::-1], params, airspeed_m_s=as_back, vel_ned_m_s=vel_back,
+                   backend=backend)
     q_b = bwd.q[::-1]
     u_f = _up_in_body(fwd.q)
     u_b = _up_in_body(q_b)

@@ -5,9 +5,12 @@ from __future__ import annotations
 import math
 
 from . import kernel as K
+from ._compiled import compiled
 from .params import FilterParams
 from .quaternion import to_euler
-from .types import Attitude, Diagnostics, FilterState, ImuSample
+from .types import Attitude, FilterState, ImuSample
+
+_tuple_new = tuple.__new__
 
 __all__ = ["ComplementaryFilter", "coefficients", "initial_state_vector", "state_from_vector",
            "state_to_vector"]
@@ -58,6 +61,7 @@ def initial_state_vector(params: FilterParams) -> list[float]:
 
 
 _MEMORY = slice(K.S_IW, K.N_STATE)
+_NAN = math.nan
 
 
 def state_to_vector(state: FilterState, coef: list[float]) -> list[float]:
@@ -108,7 +112,10 @@ class ComplementaryFilter:
     NaN attitude: they are skipped, counted in the diagnostics, and the previous attitude is returned.
     """
 
-    def __init__(self, params: FilterParams | None = None, **overrides: object) -> None:
+    def __init__(self, params: FilterParams | None = None, *, backend: str | None = None,
+                 **overrides: object) -> None:
+        """``backend``: None / "auto" (the compiled kernel when numba is installed, unless
+        GYROVERT_PURE_PYTHON=1), "python" or "numba" (see :func:`estimator.backend`); same numbers."""
         if params is None:
             params = FilterParams(**overrides)
         elif overrides:
@@ -118,7 +125,21 @@ class ComplementaryFilter:
         self._params = params
         self._coef = coefficients(params)
         self._sigma = params.predicted_tilt_sigma_rad
-        self._s = initial_state_vector(params)
+        fast = compiled(backend)
+        self._fast = None if fast is None else fast.step_attitude_entry
+        if fast is not None:
+            import numpy as np
+
+            self._array = lambda v: np.array(v, dtype=np.float64)
+            self._coef = self._array(self._coef)
+        else:
+            self._array = list
+        self._s = self._array(initial_state_vector(params))
+
+    @property
+    def backend(self) -> str:
+        """The kernel this filter runs: "numba" or "python"."""
+        return "python" if self._fast is None else "numba"
 
     @property
     def params(self) -> FilterParams:
@@ -131,7 +152,7 @@ class ComplementaryFilter:
 
     def reset(self) -> None:
         """Forget everything: the next sample initialises the attitude again."""
-        self._s = initial_state_vector(self._params)
+        self._s = self._array(initial_state_vector(self._params))
 
     @property
     def state(self) -> FilterState:
@@ -141,7 +162,7 @@ class ComplementaryFilter:
     def state(self, value: FilterState) -> None:
         if not isinstance(value, FilterState):
             raise ValueError(f"state must be a FilterState, got {type(value).__name__}")
-        self._s = state_to_vector(value, self._coef)
+        self._s = self._array(state_to_vector(value, self._coef))
 
     def update(self, t_s: float, gyro_rad_s, accel_m_s2, *, airspeed_m_s: float | None = None,
                vel_ned_m_s=None) -> Attitude:
@@ -151,6 +172,17 @@ class ComplementaryFilter:
         flight along body x), or velocity in m/s NED (GPS). The gated filter removes the kinematic
         acceleration they imply from the specific force; the plain filter ignores them.
         """
+        fast = self._fast
+        if fast is not None and airspeed_m_s is None and vel_ned_m_s is None:
+            # The common case, with as little Python as possible: the compiled entry point converts the
+            # floats itself (and raises TypeError before touching the state when it cannot).
+            try:
+                gx, gy, gz = gyro_rad_s
+                ax, ay, az = accel_m_s2
+                return _tuple_new(Attitude, fast(self._s, self._coef, t_s, gx, gy, gz, ax, ay, az, _NAN, _NAN,
+                                                 _NAN, _NAN, self._sigma))
+            except (TypeError, ValueError):
+                pass  # the general path below gives these the same treatment as the Python kernel
         try:
             gx, gy, gz = (float(v) for v in gyro_rad_s)
             ax, ay, az = (float(v) for v in accel_m_s2)
@@ -166,6 +198,9 @@ class ComplementaryFilter:
                 vn, ve, vd = (float(v) for v in vel_ned_m_s)
         except (TypeError, ValueError):
             airspeed = vn = ve = vd = math.nan  # unusable aiding is simply not used
+        if fast is not None:
+            return _tuple_new(Attitude, fast(self._s, self._coef, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd,
+                                             self._sigma))
         K.step(self._s, self._coef, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd)
         return self._attitude(t)
 
@@ -175,19 +210,11 @@ class ComplementaryFilter:
                            vel_ned_m_s=sample.vel_ned_m_s)
 
     def _attitude(self, t: float) -> Attitude:
+        """The record the compiled path's ``step_attitude`` returns, built from the Python kernel's state."""
         s = self._s
-        q = (s[K.S_QW], s[K.S_QX], s[K.S_QY], s[K.S_QZ])
-        roll, pitch, yaw = to_euler(*q)
-        diag = Diagnostics(
-            status=int(s[K.S_STATUS]),
-            accel_weight=s[K.S_WEIGHT],
-            tilt_error_rad=s[K.S_TILT_ERR],
-            gyro_bias_rad_s=(s[K.S_BX], s[K.S_BY], s[K.S_BZ]),
-            predicted_tilt_sigma_rad=self._sigma,
-            samples_used=int(s[K.S_N_USED]),
-            samples_skipped=int(s[K.S_N_SKIPPED]),
-            resets=int(s[K.S_N_RESETS]),
-            tau_s=s[K.S_TAU],
-        )
-        return Attitude(t_s=t if math.isfinite(t) else s[K.S_T], q=q, roll_rad=roll, pitch_rad=pitch,
-                        yaw_rad=yaw, rates_rad_s=(s[K.S_WX], s[K.S_WY], s[K.S_WZ]), diagnostics=diag)
+        roll, pitch, yaw = to_euler(s[K.S_QW], s[K.S_QX], s[K.S_QY], s[K.S_QZ])
+        return _tuple_new(Attitude, (
+            t if math.isfinite(t) else s[K.S_T], s[K.S_QW], s[K.S_QX], s[K.S_QY], s[K.S_QZ], roll, pitch, yaw,
+            s[K.S_WX], s[K.S_WY], s[K.S_WZ], int(s[K.S_STATUS]), s[K.S_WEIGHT], s[K.S_TILT_ERR], s[K.S_BX],
+            s[K.S_BY], s[K.S_BZ], self._sigma, int(s[K.S_N_USED]), int(s[K.S_N_SKIPPED]), int(s[K.S_N_RESETS]),
+            s[K.S_TAU]))

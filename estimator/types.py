@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import itemgetter
 
 __all__ = ["ImuSample", "Attitude", "Diagnostics", "FilterState", "Status"]
 
@@ -64,27 +65,47 @@ class ImuSample:
     vel_ned_m_s: Vector3 | None = None
 
 
-@dataclass(frozen=True, slots=True)
-class Diagnostics:
+# Attitude and Diagnostics are read-only records over one flat tuple (layout below) rather than dataclasses:
+# the streaming filter returns one per sample, and building a tuple subclass from the tuple the kernel
+# returns costs a tenth of a frozen dataclass's __init__ (about 0.3 us against 2 us on our 2-core machine),
+# which is what per-sample update() from Python is made of once the kernel is compiled. Fields are read as
+# attributes, exactly as before; the records are immutable (no __dict__, no setters) and compare by value.
+R_T, R_QW, R_QX, R_QY, R_QZ, R_ROLL, R_PITCH, R_YAW, R_WX, R_WY, R_WZ = range(11)
+R_STATUS, R_WEIGHT, R_TILT_ERR, R_BX, R_BY, R_BZ, R_SIGMA, R_N_USED, R_N_SKIPPED, R_N_RESETS, R_TAU = range(11, 22)
+N_RECORD = 22
+_tuple_new = tuple.__new__
+
+
+def _field(i: int, doc: str) -> property:
+    return property(itemgetter(i), doc=doc)
+
+
+class Diagnostics(tuple):
     """What the filter did in the last step: returned, never logged."""
 
-    status: int
-    """Bit flags, see :class:`Status`."""
-    accel_weight: float
-    """Fraction ``1 - k = T0 / (tau + T0)`` of the tilt error corrected in this step (eq. 8); 0 when
-    the accelerometer was not used."""
-    tilt_error_rad: float
-    """Angle between the measured specific force and the one predicted by the gyro-propagated
-    attitude, before the correction (rad); NaN when not computed in this step."""
-    gyro_bias_rad_s: Vector3
-    """Gyro bias subtracted in this step (rad/s, body FRD)."""
-    predicted_tilt_sigma_rad: float
-    """Eq. (6) RMS tilt error for the configured noise; NaN when the noise figures are not given."""
-    samples_used: int
-    samples_skipped: int
-    resets: int
-    tau_s: float = math.nan
-    """Time constant of the accelerometer low-pass in this step (s): adaptive in the gated filter."""
+    __slots__ = ()
+
+    def __new__(cls, status: int, accel_weight: float, tilt_error_rad: float, gyro_bias_rad_s: Vector3,
+                predicted_tilt_sigma_rad: float, samples_used: int, samples_skipped: int, resets: int,
+                tau_s: float = math.nan) -> Diagnostics:
+        bx, by, bz = gyro_bias_rad_s
+        return _tuple_new(cls, (math.nan,) * 11 + (status, accel_weight, tilt_error_rad, bx, by, bz,
+                                                   predicted_tilt_sigma_rad, samples_used, samples_skipped,
+                                                   resets, tau_s))
+
+    status = _field(R_STATUS, "Bit flags, see :class:`Status`.")
+    accel_weight = _field(R_WEIGHT, """Fraction ``1 - k = T0 / (tau + T0)`` of the tilt error corrected in this
+    step (eq. 8); 0 when the accelerometer was not used.""")
+    tilt_error_rad = _field(R_TILT_ERR, """Angle between the measured specific force and the one predicted by the
+    gyro-propagated attitude, before the correction (rad); NaN when not computed in this step.""")
+    gyro_bias_rad_s = property(itemgetter(R_BX, R_BY, R_BZ), doc="Gyro bias subtracted in this step (rad/s, FRD).")
+    predicted_tilt_sigma_rad = _field(R_SIGMA, "Eq. (6) RMS tilt error for the configured noise; NaN when the "
+                                               "noise figures are not given.")
+    samples_used = _field(R_N_USED, "Samples used since the filter was created or reset.")
+    samples_skipped = _field(R_N_SKIPPED, "Samples skipped (bad input, time not increasing).")
+    resets = _field(R_N_RESETS, "(Re-)initialisations from the accelerometer.")
+    tau_s = _field(R_TAU, "Time constant of the accelerometer low-pass in this step (s): adaptive in the gated "
+                          "filter.")
 
     @property
     def gated(self) -> bool:
@@ -94,22 +115,61 @@ class Diagnostics:
     def at_rest(self) -> bool:
         return bool(self.status & Status.AT_REST)
 
+    def __repr__(self) -> str:
+        return (f"Diagnostics(status={self.status!r}, accel_weight={self.accel_weight!r}, "
+                f"tilt_error_rad={self.tilt_error_rad!r}, gyro_bias_rad_s={self.gyro_bias_rad_s!r}, "
+                f"predicted_tilt_sigma_rad={self.predicted_tilt_sigma_rad!r}, samples_used={self.samples_used!r}, "
+                f"samples_skipped={self.samples_skipped!r}, resets={self.resets!r}, tau_s={self.tau_s!r})")
 
-@dataclass(frozen=True, slots=True)
-class Attitude:
-    """The estimate after one sample."""
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Diagnostics) and tuple.__eq__(self[R_STATUS:], other[R_STATUS:])
 
-    t_s: float
-    q: tuple[float, float, float, float]
-    """Quaternion body FRD -> NED, ``[w, x, y, z]``, ``w >= 0``."""
-    roll_rad: float
-    pitch_rad: float
-    yaw_rad: float
-    """ZYX Euler angles (the MAVLink ``ATTITUDE`` convention). Yaw is gyro-integrated only: it
-    starts at 0 and drifts, the accelerometer cannot see heading."""
-    rates_rad_s: Vector3
-    """Body rates (gyro minus bias), rad/s, FRD."""
-    diagnostics: Diagnostics
+    def __ne__(self, other: object) -> bool:
+        return not self == other
+
+    __hash__ = tuple.__hash__
+
+
+class Attitude(tuple):
+    """The estimate after one sample (an immutable record; fields as attributes).
+
+    ``q``: quaternion body FRD -> NED, ``[w, x, y, z]``, ``w >= 0``. ``roll_rad, pitch_rad, yaw_rad``: ZYX
+    Euler angles (the MAVLink ``ATTITUDE`` convention); yaw is gyro-integrated only: it starts at 0 and
+    drifts, the accelerometer cannot see heading. ``rates_rad_s``: body rates (gyro minus bias), rad/s, FRD.
+    """
+
+    __slots__ = ()
+
+    def __new__(cls, t_s: float, q: tuple[float, float, float, float], roll_rad: float, pitch_rad: float,
+                yaw_rad: float, rates_rad_s: Vector3, diagnostics: Diagnostics) -> Attitude:
+        qw, qx, qy, qz = q
+        wx, wy, wz = rates_rad_s
+        return _tuple_new(cls, (t_s, qw, qx, qy, qz, roll_rad, pitch_rad, yaw_rad, wx, wy, wz)
+                          + tuple(diagnostics)[R_STATUS:])
+
+    t_s = _field(R_T, "Time of the sample, s (sensor clock).")
+    q = property(itemgetter(R_QW, R_QX, R_QY, R_QZ), doc="Quaternion body FRD -> NED, [w, x, y, z], w >= 0.")
+    roll_rad = _field(R_ROLL, "ZYX roll, rad.")
+    pitch_rad = _field(R_PITCH, "ZYX pitch, rad.")
+    yaw_rad = _field(R_YAW, "ZYX yaw, rad (gyro-integrated only).")
+    rates_rad_s = property(itemgetter(R_WX, R_WY, R_WZ), doc="Body rates (gyro minus bias), rad/s, FRD.")
+
+    @property
+    def diagnostics(self) -> Diagnostics:
+        return _tuple_new(Diagnostics, self)
+
+    def __repr__(self) -> str:
+        return (f"Attitude(t_s={self.t_s!r}, q={self.q!r}, roll_rad={self.roll_rad!r}, "
+                f"pitch_rad={self.pitch_rad!r}, yaw_rad={self.yaw_rad!r}, rates_rad_s={self.rates_rad_s!r}, "
+                f"diagnostics={self.diagnostics!r})")
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Attitude) and tuple.__eq__(self, other)
+
+    def __ne__(self, other: object) -> bool:
+        return not self == other
+
+    __hash__ = tuple.__hash__
 
 
 @dataclass(frozen=True, slots=True)

@@ -81,13 +81,13 @@ def _source() -> str:
 
 
 def _cache_dirs() -> list[Path]:
-    dirs = []
+    """Where the generated module and numba's cache go: $GYROVERT_CACHE_DIR alone when set, else the user's
+    cache directory, else a per-user directory under the system temporary directory."""
     if os.environ.get("GYROVERT_CACHE_DIR"):
-        dirs.append(Path(os.environ["GYROVERT_CACHE_DIR"]))
+        return [Path(os.environ["GYROVERT_CACHE_DIR"])]
     base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    dirs.append(Path(base) / "gyrovert")
-    dirs.append(Path(tempfile.gettempdir()) / f"gyrovert-{os.getuid() if hasattr(os, 'getuid') else 'user'}")
-    return dirs
+    user = os.getuid() if hasattr(os, "getuid") else "user"
+    return [Path(base) / "gyrovert", Path(tempfile.gettempdir()) / f"gyrovert-{user}"]
 
 
 def _writable_file(text: str) -> Path | None:

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from . import kernel as K
 from ._compiled import compiled
 from .params import FilterParams
@@ -62,6 +64,7 @@ def initial_state_vector(params: FilterParams) -> list[float]:
 
 _MEMORY = slice(K.S_IW, K.N_STATE)
 _NAN = math.nan
+_ndarray = np.ndarray
 
 
 def state_to_vector(state: FilterState, coef: list[float]) -> list[float]:
@@ -128,8 +131,6 @@ class ComplementaryFilter:
         fast = compiled(backend)
         self._fast = None if fast is None else fast.step_attitude_entry
         if fast is not None:
-            import numpy as np
-
             self._array = lambda v: np.array(v, dtype=np.float64)
             self._coef = self._array(self._coef)
         else:
@@ -175,17 +176,24 @@ class ComplementaryFilter:
         fast = self._fast
         if fast is not None and airspeed_m_s is None and vel_ned_m_s is None:
             # The common case, with as little Python as possible: the compiled entry point converts the
-            # floats itself (and raises TypeError before touching the state when it cannot).
+            # floats itself (and raises TypeError before touching the state when it cannot). numpy rows are
+            # turned into lists first: unpacking a list is several times cheaper than iterating an array.
             try:
-                gx, gy, gz = gyro_rad_s
-                ax, ay, az = accel_m_s2
+                gx, gy, gz = gyro_rad_s.tolist() if type(gyro_rad_s) is _ndarray else gyro_rad_s
+                ax, ay, az = accel_m_s2.tolist() if type(accel_m_s2) is _ndarray else accel_m_s2
                 return _tuple_new(Attitude, fast(self._s, self._coef, t_s, gx, gy, gz, ax, ay, az, _NAN, _NAN,
                                                  _NAN, _NAN, self._sigma))
             except (TypeError, ValueError):
                 pass  # the general path below gives these the same treatment as the Python kernel
         try:
-            gx, gy, gz = (float(v) for v in gyro_rad_s)
-            ax, ay, az = (float(v) for v in accel_m_s2)
+            gx, gy, gz = gyro_rad_s.tolist() if type(gyro_rad_s) is _ndarray else gyro_rad_s
+            ax, ay, az = accel_m_s2.tolist() if type(accel_m_s2) is _ndarray else accel_m_s2
+            gx = float(gx)
+            gy = float(gy)
+            gz = float(gz)
+            ax = float(ax)
+            ay = float(ay)
+            az = float(az)
             t = float(t_s)
         except (TypeError, ValueError):
             gx = gy = gz = ax = ay = az = t = math.nan  # counted as bad input by the kernel
@@ -195,7 +203,10 @@ class ComplementaryFilter:
             if airspeed_m_s is not None:
                 airspeed = float(airspeed_m_s)
             if vel_ned_m_s is not None:
-                vn, ve, vd = (float(v) for v in vel_ned_m_s)
+                vn, ve, vd = vel_ned_m_s.tolist() if type(vel_ned_m_s) is _ndarray else vel_ned_m_s
+                vn = float(vn)
+                ve = float(ve)
+                vd = float(vd)
         except (TypeError, ValueError):
             airspeed = vn = ve = vd = math.nan  # unusable aiding is simply not used
         if fast is not None:

@@ -56,6 +56,7 @@ def _assert_estimates_equal(a, b):
     np.testing.assert_allclose(a.final_state.memory, b.final_state.memory, rtol=1e-9, atol=TOL)
 
 
+@pytest.mark.skipif(os.environ.get("GYROVERT_PURE_PYTHON", "") not in ("", "0"), reason="GYROVERT_PURE_PYTHON set")
 def test_default_backend_is_compiled():
     assert estimator.backend() == "numba"
     assert ComplementaryFilter().backend == "numba"

@@ -14,6 +14,7 @@ from collections.abc import Sequence
 # name -> module implementing it
 SUBCOMMANDS: dict[str, str] = {
     "replay": "mavlink_bridge.replay",
+    "tune": "mavlink_bridge.tune",
 }
 
 

@@ -52,3 +52,46 @@ def piecewise_rate_motion(segments, rate_hz: float, *, jitter: float = 0.0, seed
         d = quaternion.rotation_vector_to_quat(*(gyro[k] * (t[k] - t[k - 1])))
         qs[k] = quaternion.normalize(*quaternion.multiply(*qs[k - 1], *d))
     return t, gyro, specific_force_frd(qs), qs
+
+
+def flicker_noise(n: int, rate_hz: float, bias_instability: float, rng: np.random.Generator) -> np.ndarray:
+    """1/f rate noise whose Allan floor is ``0.664 B`` (IEEE Std 952 bias instability ``B``).
+
+    IEEE Std 952's two-sided PSD ``B^2 / (2 pi f)`` is the one-sided ``S(f) = B^2 / (pi f)``, shaped
+    here in the frequency domain: for ``X = rfft(x)``, ``E|X_k|^2 = S(f_k) n f_s / 2``.
+    """
+    f = np.fft.rfftfreq(n, 1.0 / rate_hz)
+    s = np.zeros_like(f)
+    s[1:] = bias_instability**2 / (np.pi * f[1:])
+    amp = np.sqrt(s * n * rate_hz / 2.0)
+    spec = amp * (rng.standard_normal(len(f)) + 1j * rng.standard_normal(len(f))) / np.sqrt(2.0)
+    return np.fft.irfft(spec, n)
+
+
+def noise_axis(n: int, rate_hz: float, rng: np.random.Generator, *, white: float = 0.0,
+               bias_instability: float = 0.0, random_walk: float = 0.0, bias: float = 0.0) -> np.ndarray:
+    """One sensor axis: constant ``bias`` + white noise of density ``white`` (ARW or VRW) +
+    flicker of bias instability ``bias_instability`` + a bias random walk of density ``random_walk``
+    (RRW, unit/s/sqrt(s): each step adds ``K sqrt(T)``)."""
+    dt = 1.0 / rate_hz
+    y = np.full(n, float(bias))
+    if white:
+        y += rng.standard_normal(n) * white / np.sqrt(dt)
+    if bias_instability:
+        y += flicker_noise(n, rate_hz, bias_instability, rng)
+    if random_walk:
+        y += np.cumsum(rng.standard_normal(n)) * random_walk * np.sqrt(dt)
+    return y
+
+
+def noisy_static_imu(duration_s: float, rate_hz: float, *, gyro: dict, accel: dict, seed: int = 0,
+                     roll_rad: float = 0.0, pitch_rad: float = 0.0):
+    """A still IMU whose every axis has the error terms of :func:`noise_axis` (``gyro`` and ``accel``
+    are its keyword arguments, the same for the three axes). Returns ``t, gyro, accel, q``."""
+    rng = np.random.default_rng(seed)
+    n = int(round(duration_s * rate_hz))
+    t = np.arange(n) / rate_hz
+    q = np.tile(quaternion.from_euler(roll_rad, pitch_rad, 0.0), (n, 1))
+    g = np.column_stack([noise_axis(n, rate_hz, rng, **gyro) for _ in range(3)])
+    a = specific_force_frd(q) + np.column_stack([noise_axis(n, rate_hz, rng, **accel) for _ in range(3)])
+    return t, g, a, q

@@ -74,6 +74,9 @@ _RANDOM_WALK_SLOPE_TOLERANCE = 0.12
 _FLOOR_TOLERANCE = 0.15
 """The flat floor is the run of points around the minimum within this fraction of it."""
 
+_WHITE_SHARE_AT_FLOOR = 0.3
+"""The minimum is no floor when the white noise's ``N^2 / tau`` is this share of its variance or more."""
+
 _SLOPE_WINDOW_DECADES = 0.15
 """Half-width (in decades of tau) of the window the local slope is regressed over."""
 
@@ -331,8 +334,9 @@ def _smoothed(curve: AllanCurve) -> np.ndarray:
 def _bias_instability_term(curve: AllanCurve, use: np.ndarray, white: NoiseTerm) -> NoiseTerm:
     """``B``: the flat minimum of the (smoothed) curve / 0.664.
 
-    An upper bound when the minimum is not a floor: when the white noise alone explains half or more
-    of the Allan variance there (the record ends before the curve flattens).
+    An upper bound when the minimum is not a floor: when the white noise alone explains 30 % or
+    more of the Allan variance there (the record ends before the curve flattens; the floor read
+    would be 20 % high or more).
     """
     idx = np.flatnonzero(use)
     if len(idx) == 0:
@@ -347,15 +351,15 @@ def _bias_instability_term(curve: AllanCurve, use: np.ndarray, white: NoiseTerm)
     floor = float(np.exp(np.sum(w * np.log(curve.adev[region])) / np.sum(w)))
     scale = np.full(len(curve.tau_s), floor / curve.adev[i] / BIAS_INSTABILITY_FACTOR)
     if white.identified:
-        white_share = (white.value**2 / curve.tau_s[i]) / smooth[i] ** 2
-        not_flat = white_share >= 0.5
+        not_flat = (white.value**2 / curve.tau_s[i]) / smooth[i] ** 2 >= _WHITE_SHARE_AT_FLOOR
     else:
-        not_flat = i >= idx[-2] and curve.slope[i] < -0.15 if len(idx) > 1 else True
+        not_flat = bool(i >= idx[-2] and curve.slope[i] < -0.15) if len(idx) > 1 else True
     if not_flat:
         return _term(curve, i, scale, True,
                      f"the Allan deviation has not flattened by the longest usable tau = {curve.tau_s[idx[-1]]:.3g} s "
-                     f"(a record of {curve.duration_s:.0f} s; white noise still dominates at its minimum): "
-                     "the value is an upper bound; the floor needs a record >= 9x the tau where it starts")
+                     f"(a record of {curve.duration_s:.0f} s, read where {BIAS_INSTABILITY_MIN_CLUSTERS}+ clusters "
+                     "remain; white noise is still 30 %+ of the variance at its minimum): the value is an upper "
+                     f"bound; the floor needs a record >= {BIAS_INSTABILITY_MIN_CLUSTERS}x the tau where it starts")
     return _term(curve, i, scale, False, f"flat minimum at tau = {curve.tau_s[i]:.3g} s")
 
 
@@ -366,13 +370,18 @@ def _random_walk_term(curve: AllanCurve, use: np.ndarray) -> NoiseTerm:
     if len(idx) == 0:
         return _missing("no Allan-deviation point with enough clusters")
     rising = use & (curve.slope >= 0.5 - _RANDOM_WALK_SLOPE_TOLERANCE)
-    last = idx[-1]
-    if rising[last]:
-        region = _contiguous_run(rising, last)
+    # Of the runs of +1/2 points (3 or more), the one with the most degrees of freedom, provided the
+    # curve really rises there (by 25 % above its minimum): few clusters make slopes wander.
+    floor = float(np.min(curve.adev[idx]))
+    runs = [r for r in (_contiguous_run(rising, i) for i in np.flatnonzero(rising))
+            if len(r) >= 3 and curve.adev[r[-1]] >= 1.25 * floor]
+    if runs:
+        region = max(runs, key=lambda r: float(np.sum(curve.edf[r])))
         value, ci_low, ci_high = _region_mean(curve, region, scale)
         return NoiseTerm(value=value, ci_low=ci_low, ci_high=ci_high, tau_s=3.0, upper_bound=False,
                          note=f"+1/2 region {curve.tau_s[region[0]]:.3g}..{curve.tau_s[region[-1]]:.3g} s")
     # Every +1/2 line lies below the curve: the lowest one through a usable point bounds K.
+    last = idx[-1]
     i = idx[np.argmin(curve.adev[idx] * scale[idx])]
     return _term(curve, i, scale, True,
                  f"no +1/2 slope up to the longest usable tau = {curve.tau_s[last]:.3g} s "

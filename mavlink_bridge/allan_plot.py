@@ -37,7 +37,7 @@ def _draw_sensor(ax, axes: tuple[AxisNoise, AxisNoise, AxisNoise], unit: str, wh
             ax.axhline(BIAS_INSTABILITY_FACTOR * b.value, color=colour, linestyle="-.", linewidth=0.8,
                        label=f"{name} B {'<' if b.upper_bound else ''}{b.value:.3g} {unit} (0.664 B)")
         if np.isfinite(k.value) and not k.upper_bound:
-            ax.loglog(span, k.value * np.sqrt(span / 3.0), (0, (1, 2)), color=colour, linewidth=0.8,
+            ax.loglog(span, k.value * np.sqrt(span / 3.0), linestyle=(0, (1, 2)), color=colour, linewidth=0.8,
                       label=f"{name} K {k.value:.3g} {unit}/sqrt(s) (+1/2)")
             ax.plot([3.0], [k.value], "s", color=colour, markersize=4)
     ax.set_xlabel("cluster time tau [s]")

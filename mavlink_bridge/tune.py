@@ -1,6 +1,7 @@
 """Measure an IMU's noise on a static record and pick the filter's time constant (eqs. 5-7).
 
-The record (the CSV contract: t,gx,gy,gz,ax,ay,az) must hold a still segment: the sensor resting,
+The record (a flight log gyrovert reads: ArduPilot .bin, MAVLink .tlog, PX4 .ulg, or the CSV
+contract t,gx,gy,gz,ax,ay,az) must hold a still segment: the sensor resting,
 motors off. It is found automatically (the longest run of 1-s windows whose spread stays within
 twice the quietest ones') unless --start/--end give it. Each gyro and accelerometer axis gets an
 overlapping Allan deviation, read by the IEEE Std 952 slopes: angle / velocity random walk (the
@@ -31,7 +32,11 @@ _WHITE_TARGET_HALF_WIDTH = 0.10
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("input", type=Path, help="IMU samples, CSV contract (.csv or .csv.gz)")
+    p.add_argument("input", type=Path,
+                   help="flight log (.bin, .tlog, .ulg) or IMU samples in the CSV contract (.csv, .csv.gz)")
+    p.add_argument("--imu", type=int, default=0, metavar="N", help="IMU instance to read (0 = first; default 0)")
+    p.add_argument("--boot", type=int, metavar="K",
+                   help="for a telemetry log spanning several autopilot boots: which one (default: the longest)")
     p.add_argument("--start", type=float, metavar="T", help="start of the still segment, s (record time)")
     p.add_argument("--end", type=float, metavar="T", help="end of the still segment, s (record time)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
@@ -296,20 +301,21 @@ def _print_table(result: dict, noise) -> None:
 def run(args: argparse.Namespace) -> int:
     from estimator import STANDARD_GRAVITY_M_S2
 
-    from .csv_contract import CsvContractError, read_imu_csv
+    from .logs import LogFormatError, read_log
 
     gravity = STANDARD_GRAVITY_M_S2 if args.gravity is None else args.gravity
     if not (math.isfinite(gravity) and gravity > 0):
         print(f"gyrovert tune: --gravity must be > 0 m/s^2, got {gravity}", file=sys.stderr)
         return 2
     try:
-        table, report = read_imu_csv(args.input)
-    except (CsvContractError, OSError) as exc:
+        log = read_log(args.input, imu=args.imu, boot=args.boot)
+    except LogFormatError as exc:
         print(f"gyrovert tune: {exc}", file=sys.stderr)
         return 2
+    table = log.imu
     if len(table) < 64:
-        print(f"gyrovert tune: {args.input}: {len(table)} usable samples, 64 or more needed ({report.summary()})",
-              file=sys.stderr)
+        print(f"gyrovert tune: {args.input}: {len(table)} usable IMU samples, 64 or more needed "
+              f"({log.counts.summary()})", file=sys.stderr)
         return 1
     show = args.progress
     if show is None:
@@ -322,8 +328,10 @@ def run(args: argparse.Namespace) -> int:
         return 1
     noise = result.pop("_noise")
     result["input"] = str(args.input)
-    if report.rows_skipped:
-        result["warnings"].insert(0, f"input: {report.summary()}")
+    result["format"] = log.format
+    result["imu_source"] = log.imu_source
+    if log.counts.skipped:
+        result["warnings"].insert(0, f"input: {log.counts.summary()}")
     if args.write_config:
         args.write_config.write_text(config_text(result, str(args.input)), encoding="utf-8")
         result["config"] = str(args.write_config)

@@ -117,7 +117,7 @@ def test_recommended_tau_reaches_eq6_minimum():
     assert tune.tau_s == pytest.approx(tuning.optimal_tau_s(vrw, arw), rel=0.10)
     assert tune.sigma_tilt_rad == pytest.approx(tuning.min_tilt_sigma_rad(vrw, arw), rel=0.10)
     t, gyro, accel, _ = static_record(1500.0, RATE_HZ, accel_vrw=vrw, gyro_arw=arw, seed=22)
-    est = estimate(t, gyro, accel, FilterParams(tau_s=tune.tau_s))
+    est = estimate(t, gyro, accel, FilterParams(tau_s=tune.tau_s, plain=True))
     settled = t > 10 * tune.tau_s
     rms = float(np.sqrt(np.mean(np.concatenate([est.roll_rad[settled], est.pitch_rad[settled]]) ** 2)))
     assert rms == pytest.approx(tuning.min_tilt_sigma_rad(vrw, arw), rel=0.10)

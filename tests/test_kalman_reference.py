@@ -23,7 +23,7 @@ def test_kalman_and_complementary_filter_agree_on_white_noise():
     t, gyro, accel, _ = static_record(200.0, 100.0, accel_vrw=vrw, gyro_arw=arw, seed=31)
     tau = tuning.optimal_tau_s(vrw, arw)
     roll_kf, pitch_kf, _ = kalman_tilt(t, gyro, accel, arw, vrw)
-    est = estimate(t, gyro, accel, FilterParams(gyro_arw_rad_sqrt_s=arw, accel_vrw_m_s_sqrt_s=vrw))
+    est = estimate(t, gyro, accel, FilterParams(gyro_arw_rad_sqrt_s=arw, accel_vrw_m_s_sqrt_s=vrw, plain=True))
     assert est.predicted_tilt_sigma_rad == pytest.approx(tuning.min_tilt_sigma_rad(vrw, arw))
     s = t > 10 * tau
     kf = np.concatenate([roll_kf[s], pitch_kf[s]])
@@ -42,7 +42,7 @@ def test_bias_state_removes_the_eq5_error():
     tau = tuning.optimal_tau_s(vrw, arw)
     roll_kf, _, b = kalman_tilt(t, gyro, accel, arw, vrw, bias_random_walk_rad_s_sqrt_s=1e-5,
                                 initial_bias_sigma_rad_s=0.05)
-    est = estimate(t, gyro, accel, FilterParams(tau_s=tau))
+    est = estimate(t, gyro, accel, FilterParams(tau_s=tau, plain=True))
     late = t > 100
     assert np.mean(est.roll_rad[late]) == pytest.approx(tau * bias, rel=0.10)
     assert abs(np.mean(roll_kf[late])) < 0.1 * tau * bias

@@ -59,8 +59,8 @@ def test_json_config_plot(static_csv, tmp_path, capsys):
     assert any("too short for the gyro bias instability" in w for w in r["warnings"])
     assert not any("ARW" in w for w in r["warnings"])
     assert "too short for the gyro bias instability" in err
-    # the config is what replay accepts, and replay then runs with the tuned tau
-    code, out, err = run_cli("replay", static_csv, "--config", config, "--json", capsys=capsys)
+    # the config is what replay accepts, and the plain filter then runs at the tuned tau* (eq. 7)
+    code, out, err = run_cli("replay", static_csv, "--config", config, "--plain", "--json", capsys=capsys)
     assert code == 0, err
     assert json.loads(out)["tau_s"] == pytest.approx(r["tau_s"], rel=1e-5)
     import matplotlib.image

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 SUBCOMMANDS: dict[str, str] = {
     "replay": "mavlink_bridge.replay",
     "convert": "mavlink_bridge.convert",
+    "tune": "mavlink_bridge.tune",
     "sim": "sim.cli",
 }
 

@@ -69,14 +69,14 @@ def main() -> int:
     total = time.perf_counter() - t_start
 
     print()
-    base = "gyrovert"
-    for other in ("vqf", "fusion", "accel_only"):
-        ratios = [r["scores"][base]["tilt_rmse_run_deg"] / r["scores"][other]["tilt_rmse_run_deg"]
-                  for r in reports if other in r["scores"] and r["scores"][other]["tilt_rmse_run_deg"] > 0]
-        if ratios:
-            ratios.sort()
-            print(f"gyrovert / {LABELS[other]:<6} tilt RMSE ratio: median {ratios[len(ratios) // 2]:.2f}, "
-                  f"best {ratios[0]:.2f}, worst {ratios[-1]:.2f} over {len(ratios)} runs")
+    for base in ("gyrovert", "gyrovert_aided"):
+        for other in ("vqf", "fusion", "accel_only"):
+            ratios = sorted(r["scores"][base]["tilt_rmse_run_deg"] / r["scores"][other]["tilt_rmse_run_deg"]
+                            for r in reports if base in r["scores"] and other in r["scores"]
+                            and r["scores"][other]["tilt_rmse_run_deg"] > 0)
+            if ratios:
+                print(f"{LABELS[base]:<8} / {LABELS[other]:<6} tilt RMSE ratio: median {ratios[len(ratios) // 2]:.2f}, "
+                      f"best {ratios[0]:.2f}, worst {ratios[-1]:.2f} over {len(ratios)} runs")
     for e, why in unavailable.items():
         print(f"{LABELS.get(e, e)}: n/a ({why})")
     print(f"{len(runs)} runs in {total:.1f} s wall")

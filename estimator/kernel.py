@@ -136,7 +136,11 @@ C_GATE_RECOVERY_ON = 24
 C_STARTUP_TAU = 25
 C_AID_TIMEOUT = 26
 C_AID_TAU = 27
-N_COEF = 28
+C_REST_SPEED = 28
+C_HEADING_MIN_ACCEL = 29
+C_HEADING_TAU = 30
+C_HEADING_REF_ACCEL = 31
+N_COEF = 32
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -325,6 +329,33 @@ def _bias_at_rest(s, c, dt: float, at_rest: bool) -> None:
     s[S_BZ] = _clip(s[S_BZ], -blim, blim)
 
 
+def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float) -> None:
+    """2b. Heading from velocity: over a velocity interval the specific force integrated in NED must equal
+    ``dv - g dt``. Its horizontal part is a second vector besides gravity, so when the horizontal acceleration
+    is large enough the heading of ``q_A`` is turned (first order, ``heading_aiding_tau_s``) to match it.
+    Without this, the gyro's heading drift (scale factor over many turns) rotates the subtracted centripetal
+    acceleration and leaves a tilt error of about ``(a / g) * heading error``."""
+    mx, my, _mz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_JX], s[S_JY], s[S_JZ])
+    ex = dvn
+    ey = dve
+    limit = c[C_HEADING_MIN_ACCEL] * dt_j
+    if c[C_HEADING_MIN_ACCEL] <= 0.0 or ex * ex + ey * ey < limit * limit or mx * mx + my * my < limit * limit:
+        return
+    # rotation about NED z (down) taking m_h onto e_h
+    dpsi = math.atan2(mx * ey - my * ex, mx * ex + my * ey)
+    # the heading measurement's noise falls with the acceleration: information ~ |a_h|^2, so the time
+    # constant is heading_aiding_tau_s at heading_aiding_ref_accel_m_s2 and scales with (a_ref / |a_h|)^2
+    a_h2 = (ex * ex + ey * ey) / (dt_j * dt_j)
+    tau_h = c[C_HEADING_TAU] * c[C_HEADING_REF_ACCEL] * c[C_HEADING_REF_ACCEL] / a_h2
+    half = 0.5 * dpsi * dt_j / (tau_h + dt_j)
+    aw, axq, ayq, azq = normalize(*multiply(math.cos(half), 0.0, 0.0, math.sin(half),
+                                            s[S_AW], s[S_AX], s[S_AY], s[S_AZ]))
+    s[S_AW] = aw
+    s[S_AX] = axq
+    s[S_AY] = ayq
+    s[S_AZ] = azq
+
+
 def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
                   accel_ok: bool, airspeed: float, vn: float, ve: float, vd: float) -> int:
     """The default filter (see the module docstring, steps 1-6)."""
@@ -352,6 +383,17 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
         day = ay - s[S_RAY]
         daz = az - s[S_RAZ]
         still = still and (dax * dax + day * day + daz * daz) < c[C_REST_ACCEL] * c[C_REST_ACCEL]
+        # a steady coordinated turn is steady too: at rest the mean specific force is gravity alone
+        mean_norm = math.sqrt(s[S_RAX] * s[S_RAX] + s[S_RAY] * s[S_RAY] + s[S_RAZ] * s[S_RAZ])
+        still = still and abs(mean_norm - g) < c[C_REST_ACCEL]
+    else:
+        still = False
+    # and a vehicle that aiding shows moving is not at rest (a shallow turn keeps |f| near g)
+    if s[S_AS_N] > 0.5 and t - s[S_AS_T] <= c[C_AID_TIMEOUT] and abs(s[S_AS]) > c[C_REST_SPEED]:
+        still = False
+    if s[S_GV_N] > 0.5 and t - s[S_GV_T] <= c[C_AID_TIMEOUT] and (
+            s[S_GVN] * s[S_GVN] + s[S_GVE] * s[S_GVE] + s[S_GVD] * s[S_GVD]) > c[C_REST_SPEED] * c[C_REST_SPEED]:
+        still = False
     s[S_REST_T] = s[S_REST_T] + dt if still else 0.0
     at_rest = s[S_REST_T] >= c[C_REST_MIN]
     if at_rest:
@@ -392,9 +434,10 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
             s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
             _bias_at_rest(s, c, dt, at_rest)
             return status | ST_AIDED_VELOCITY
+        dt_lp = s[S_J_T]
+        _heading_from_velocity(s, c, dt_lp, vn - s[S_GVN], ve - s[S_GVE], vd - s[S_GVD])
         dvx, dvy, dvz = rotate_body_to_earth(s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ],
                                              vn - s[S_GVN], ve - s[S_GVE], vd - s[S_GVD])
-        dt_lp = s[S_J_T]
         lx = (s[S_JX] - dvx) / dt_lp
         ly = (s[S_JY] - dvy) / dt_lp
         lz = (s[S_JZ] - dvz) / dt_lp

@@ -17,10 +17,13 @@ __all__ = ["FilterParams", "DEFAULT_TAU_S"]
 
 _POSITIVE = ("max_gap_s", "gravity_m_s2", "tau_min_s", "tau_max_s", "adapt_rate_floor_rad_s", "stats_window_s",
              "bias_limit_rad_s", "rest_window_s", "rest_gyro_threshold_rad_s", "rest_accel_threshold_m_s2",
-             "bias_rest_tau_s", "gate_window_s", "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2",
+             "bias_rest_tau_s", "rest_max_speed_m_s", "gate_window_s", "gate_rate_threshold_rad_s",
+             "gate_norm_threshold_m_s2",
              "gate_resume_angle_rad", "gate_recovery_s", "gate_recovery_on_s", "startup_tau_s", "aiding_timeout_s",
-             "aiding_accel_tau_s")
-_NON_NEGATIVE = ("min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s")
+             "aiding_accel_tau_s", "heading_aiding_tau_s",
+             "heading_aiding_ref_accel_m_s2")
+_NON_NEGATIVE = ("min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s",
+                 "heading_aiding_min_accel_m_s2")
 
 DEFAULT_TAU_S = 2.0
 """Time constant used when neither ``tau_s`` nor both noise figures are given (s)."""
@@ -111,6 +114,10 @@ class FilterParams:
     rest_min_duration_s: float = 1.5
     """Gated filter: the rest criterion must hold this long before the bias is learnt (s). Default 1.5 s."""
 
+    rest_max_speed_m_s: float = 2.0
+    """Gated filter: no rest while airspeed or GPS speed exceeds this (m/s): a steady shallow turn looks
+    still to the gyro and accelerometer, and its turn rate must not be learnt as bias. Default 2 m/s."""
+
     bias_rest_tau_s: float = 3.0
     """Gated filter: time constant with which the bias follows the mean gyro at rest (s). Default 3 s."""
 
@@ -149,6 +156,19 @@ class FilterParams:
 
     aiding_timeout_s: float = 1.0
     """Gated filter: airspeed or velocity older than this (s) is no longer used. Default 1 s."""
+
+    heading_aiding_min_accel_m_s2: float = 2.0
+    """Gated filter: with velocity aiding, the heading is corrected toward the direction of the horizontal
+    acceleration when that acceleration exceeds this (m/s^2); 0 switches it off. Default 2 m/s^2."""
+
+    heading_aiding_tau_s: float = 4.0
+    """Gated filter: time constant of that heading correction (s) at a horizontal acceleration of
+    ``heading_aiding_ref_accel_m_s2``; it scales with ``(a_ref / a_h)^2`` (the measurement's information grows
+    with the acceleration squared). Default 4 s."""
+
+    heading_aiding_ref_accel_m_s2: float = 5.0
+    """Gated filter: the horizontal acceleration at which the heading correction has time constant
+    ``heading_aiding_tau_s`` (m/s^2). Default 5 m/s^2 (a 27-degree turn)."""
 
     aiding_accel_tau_s: float = 0.2
     """Gated filter: low-pass time constant of the accelerations differentiated from airspeed and

@@ -105,7 +105,8 @@ S_GV_T = 57  # its time, s
 S_JX, S_JY, S_JZ = 58, 59, 60  # integral of the specific force in I since the last velocity sample, m/s
 S_GV_N = 61  # velocity samples seen since initialisation (their interval integral is valid when >= 1)
 S_RAWN = 63  # gate: mean |norm of the (compensated) specific force - g| over the gate window, m/s^2
-N_STATE = 64
+S_RA0X, S_RA0Y, S_RA0Z = 64, 65, 66  # rest: accelerometer mean direction when the rest period began
+N_STATE = 67
 
 # ---- coefficient layout (derived once from FilterParams) -----------------------------------
 C_TAU = 0  # plain filter: tau; gated filter: fixed tau if C_ADAPT == 0
@@ -140,7 +141,8 @@ C_REST_SPEED = 28
 C_HEADING_MIN_ACCEL = 29
 C_HEADING_TAU = 30
 C_HEADING_REF_ACCEL = 31
-N_COEF = 32
+C_REST_TURN = 32
+N_COEF = 33
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -394,6 +396,23 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     if s[S_GV_N] > 0.5 and t - s[S_GV_T] <= c[C_AID_TIMEOUT] and (
             s[S_GVN] * s[S_GVN] + s[S_GVE] * s[S_GVE] + s[S_GVD] * s[S_GVD]) > c[C_REST_SPEED] * c[C_REST_SPEED]:
         still = False
+    # and the vertical must not turn while the gyro mean is learnt: a slow, smooth rotation (a vehicle settling
+    # on its gear, a hand tilting a board) passes the steadiness tests, but it turns the accelerometer mean too
+    if still:
+        if s[S_REST_T] <= 0.0:
+            s[S_RA0X] = s[S_RAX]
+            s[S_RA0Y] = s[S_RAY]
+            s[S_RA0Z] = s[S_RAZ]
+        else:
+            cx = s[S_RAY] * s[S_RA0Z] - s[S_RAZ] * s[S_RA0Y]
+            cy = s[S_RAZ] * s[S_RA0X] - s[S_RAX] * s[S_RA0Z]
+            cz = s[S_RAX] * s[S_RA0Y] - s[S_RAY] * s[S_RA0X]
+            dot = s[S_RAX] * s[S_RA0X] + s[S_RAY] * s[S_RA0Y] + s[S_RAZ] * s[S_RA0Z]
+            if math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot) > c[C_REST_TURN]:
+                s[S_RA0X] = s[S_RAX]
+                s[S_RA0Y] = s[S_RAY]
+                s[S_RA0Z] = s[S_RAZ]
+                s[S_REST_T] = 0.0
     s[S_REST_T] = s[S_REST_T] + dt if still else 0.0
     at_rest = s[S_REST_T] >= c[C_REST_MIN]
     if at_rest:

@@ -15,15 +15,19 @@ from .tuning import optimal_tau_s, tilt_sigma_rad
 
 __all__ = ["FilterParams", "DEFAULT_TAU_S"]
 
-_POSITIVE = ("max_gap_s", "gravity_m_s2", "tau_min_s", "tau_max_s", "adapt_rate_floor_rad_s", "stats_window_s",
-             "bias_limit_rad_s", "rest_window_s", "rest_gyro_threshold_rad_s", "rest_accel_threshold_m_s2",
-             "bias_rest_tau_s", "rest_max_speed_m_s", "gate_window_s", "gate_rate_threshold_rad_s",
-             "gate_norm_threshold_m_s2",
-             "gate_resume_angle_rad", "gate_recovery_s", "gate_recovery_on_s", "startup_tau_s", "aiding_timeout_s",
-             "aiding_accel_tau_s", "heading_aiding_tau_s",
-             "heading_aiding_ref_accel_m_s2")
-_NON_NEGATIVE = ("min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s",
-                 "heading_aiding_min_accel_m_s2")
+# fields that must be finite and > 0, and finite and >= 0 (the rest are checked one by one below)
+_POSITIVE = (
+    "max_gap_s", "gravity_m_s2", "tau_min_s", "tau_max_s", "adapt_rate_floor_rad_s", "stats_window_s",
+    "bias_limit_rad_s", "rest_window_s", "rest_gyro_threshold_rad_s", "rest_accel_threshold_m_s2",
+    "bias_rest_tau_s", "rest_max_speed_m_s", "rest_max_tilt_change_rad", "gate_window_s",
+    "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2", "gate_resume_angle_rad", "gate_recovery_s",
+    "gate_recovery_on_s", "startup_tau_s", "aiding_timeout_s", "aiding_accel_tau_s",
+    "heading_aiding_tau_s", "heading_aiding_ref_accel_m_s2"
+)
+_NON_NEGATIVE = (
+    "min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s",
+    "heading_aiding_min_accel_m_s2"
+)
 
 DEFAULT_TAU_S = 2.0
 """Time constant used when neither ``tau_s`` nor both noise figures are given (s)."""
@@ -113,6 +117,10 @@ class FilterParams:
 
     rest_min_duration_s: float = 1.5
     """Gated filter: the rest criterion must hold this long before the bias is learnt (s). Default 1.5 s."""
+
+    rest_max_tilt_change_rad: float = math.radians(0.1)
+    """Gated filter: a rest period restarts when the accelerometer's mean direction has turned by more than
+    this since it began (rad): a slow smooth rotation is motion, not gyro bias. Default 0.1 deg."""
 
     rest_max_speed_m_s: float = 2.0
     """Gated filter: no rest while airspeed or GPS speed exceeds this (m/s): a steady shallow turn looks

@@ -23,7 +23,7 @@ def test_gyro_bias_is_learnt_at_rest_and_removes_eq5_error():
                                       roll_rad=0.2, seed=3)
     est = estimate(t, gyro, accel, FilterParams())
     rest = (est.status & Status.AT_REST) > 0
-    assert rest[t > 2.0].all()  # rest detected after rest_min_duration_s and kept
+    assert rest[t > 2.5].all()  # rest detected once the means settle and rest_min_duration_s has passed
     np.testing.assert_allclose(est.final_state.gyro_bias_rad_s, (b, -b, 0.5 * b), rtol=0.03)
     assert tilt_deg(est, q)[t > 20].max() < 0.05
     plain = estimate(t, gyro, accel, FilterParams(plain=True, tau_s=2.0))
@@ -113,3 +113,22 @@ def test_offline_equals_online_on_exact_sensors_and_improves_noisy_ones():
     on = tilt_deg(estimate(t, noisy_gyro, noisy_accel, FilterParams(), airspeed_m_s=airspeed), q)
     off = tilt_deg(estimate_offline(t, noisy_gyro, noisy_accel, FilterParams(), airspeed_m_s=airspeed), q)
     assert metrics.rmse(off) < 0.9 * metrics.rmse(on)
+
+
+def test_slow_smooth_rotation_is_not_rest():
+    """Settling by 2 degrees over 3 s passes the steadiness tests, but it is motion: no bias may be learnt."""
+    rate = 400.0
+    n = int(20 * rate)
+    t = np.arange(n) / rate
+    pitch = np.radians(2.0) * np.clip(t / 3.0, 0.0, 1.0)
+    from estimator import quaternion
+
+    q = quaternion.from_euler_array(np.zeros(n), pitch, np.zeros(n))
+    gyro = np.column_stack([np.zeros(n), np.gradient(pitch, t), np.zeros(n)])
+    rng = np.random.default_rng(2)
+    accel = specific_force_frd(q) + rng.standard_normal((n, 3)) * ICM_VRW * math.sqrt(rate)
+    gyro = gyro + rng.standard_normal((n, 3)) * ICM_ARW * math.sqrt(rate)
+    est = estimate(t, gyro, accel, FilterParams())
+    assert not ((est.status & Status.AT_REST) > 0)[t < 3.0].any()
+    assert np.all(np.abs(est.gyro_bias_rad_s) < math.radians(0.02))  # the 0.67 deg/s rotation was not learnt
+    assert tilt_deg(est, q)[t > 5].max() < 0.1

@@ -29,7 +29,8 @@ from . import kernel, quaternion
 
 __all__ = ["backend", "compiled", "pure_python_requested"]
 
-_SCALAR_HELPERS = (quaternion.multiply, quaternion.normalize, quaternion.rotation_vector_to_quat,
+_SCALAR_HELPERS = (quaternion.multiply, quaternion.normalize, quaternion.renormalize,
+                   quaternion.rotation_vector_to_quat,
                    quaternion.rotate_body_to_earth, quaternion.from_euler, quaternion.to_euler)
 
 # The loops that only make sense compiled (in Python they would be the loops of batch.py and
@@ -37,14 +38,11 @@ _SCALAR_HELPERS = (quaternion.multiply, quaternion.normalize, quaternion.rotatio
 # needs as one tuple in the layout of estimator.types (R_*), so Python reads no numpy scalars.
 _EXTRA = '''
 
-def run_batch(s, c, t, gyro, accel, airspeed, vel, out, tau_col):
-    n_out = out.shape[1]
+def run_batch(s, c, t, gyro, accel, airspeed, vel, q_out, rates_out, bias_out, diag_out):
     for i in range(t.shape[0]):
         step(s, c, t[i], gyro[i, 0], gyro[i, 1], gyro[i, 2], accel[i, 0], accel[i, 1], accel[i, 2],
              airspeed[i], vel[i, 0], vel[i, 1], vel[i, 2])
-        for j in range(n_out):
-            out[i, j] = s[j]
-        tau_col[i] = s[S_TAU]
+        record(s, i, q_out, rates_out, bias_out, diag_out)
 
 
 def step_attitude(s, c, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd, sigma):
@@ -67,7 +65,7 @@ def _source() -> str:
     helpers = "\n\n".join(inspect.getsource(f) for f in _SCALAR_HELPERS)
     kern = inspect.getsource(kernel)
     kern = re.sub(r"^from __future__ import annotations\n", "", kern, flags=re.M)
-    kern = re.sub(r"^from \.quaternion import .*\n", "", kern, flags=re.M)
+    kern = re.sub(r"^from \.quaternion import (\([^)]*\)|.*)\n", "", kern, flags=re.M)
     kern = re.sub(r"^from \.types import ", "from estimator.types import ", kern, flags=re.M)
     if re.search(r"^from \.|^import (?!math\b)", kern, flags=re.M):
         raise RuntimeError("kernel.py imports something the compiled path does not provide")
@@ -130,7 +128,8 @@ def _build() -> tuple[str, ModuleType | None]:
             exec(compile(text, "<gyrovert kernel>", "exec"), mod.__dict__)
             name = "numba-nocache"
         _warm_up(mod)
-    except Exception:  # any numba failure (unsupported platform, compiler error): the Python kernel runs
+    except Exception as exc:  # any numba failure (unsupported platform, compiler error): Python runs
+        _state["error"] = f"{type(exc).__name__}: {exc}"
         return "python", None
     return name, mod
 
@@ -147,7 +146,8 @@ def _warm_up(mod: ModuleType) -> None:
     nan = float("nan")
     mod.step_attitude(s, c, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -9.81, nan, nan, nan, nan, nan)
     one = np.zeros((1, 3))
-    mod.run_batch(s, c, np.zeros(1), one, one, np.zeros(1), one, np.zeros((1, kernel.S_IW)), np.zeros(1))
+    mod.run_batch(s, c, np.zeros(1), one, one, np.zeros(1), one, np.zeros((1, 4)), np.zeros((1, 3)),
+                  np.zeros((1, 3)), np.zeros((1, 4)))
     # The entry point of the one compiled signature, called without the dispatcher's type resolution.
     mod.step_attitude_entry = next(iter(mod.step_attitude.overloads.values())).entry_point
 
@@ -171,7 +171,8 @@ def compiled(requested: str | None = None) -> ModuleType | None:
     if requested == "numba":
         mod = _load()
         if mod is None:
-            raise RuntimeError("the numba backend is not available here (pip install 'gyrovert[fast]')")
+            why = _state.get("error", "numba is not installed: pip install 'gyrovert[fast]'")
+            raise RuntimeError(f"the numba backend is not available here ({why})")
         return mod
     raise ValueError(f"backend must be 'auto', 'python' or 'numba', got {requested!r}")
 

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -24,9 +25,6 @@ class Estimate:
     t_s: np.ndarray
     q: np.ndarray
     """(N, 4) quaternions body FRD -> NED, ``[w, x, y, z]``."""
-    roll_rad: np.ndarray
-    pitch_rad: np.ndarray
-    yaw_rad: np.ndarray
     rates_rad_s: np.ndarray
     """(N, 3) body rates minus bias."""
     status: np.ndarray
@@ -42,6 +40,25 @@ class Estimate:
 
     def __len__(self) -> int:
         return len(self.t_s)
+
+    @cached_property
+    def _euler(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return to_euler_array(self.q)
+
+    @property
+    def roll_rad(self) -> np.ndarray:
+        """(N,) ZYX roll, computed from ``q`` when first asked for (a batch need not pay for angles)."""
+        return self._euler[0]
+
+    @property
+    def pitch_rad(self) -> np.ndarray:
+        """(N,) ZYX pitch."""
+        return self._euler[1]
+
+    @property
+    def yaw_rad(self) -> np.ndarray:
+        """(N,) ZYX yaw (gyro-integrated; heading from velocity aiding when it sees acceleration)."""
+        return self._euler[2]
 
     @property
     def gated(self) -> np.ndarray:
@@ -79,37 +96,34 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
 
     c = coefficients(params)
     s = state_to_vector(initial_state, c) if initial_state is not None else initial_state_vector(params)
-    out = np.empty((n, K.S_IW))
-    tau_col = np.empty(n)
+    q_out = np.empty((n, 4))
+    rates = np.empty((n, 3))
+    bias = np.empty((n, 3))
+    diag = np.empty((n, 4))  # status, accel weight, tilt error, tau
     fast = compiled(backend)
     if fast is not None:
         s = np.array(s, dtype=np.float64)
         f64 = np.float64
         fast.run_batch(s, np.array(c, dtype=f64), np.ascontiguousarray(t, dtype=f64),
                        np.ascontiguousarray(gyro, dtype=f64), np.ascontiguousarray(accel, dtype=f64),
-                       np.ascontiguousarray(airspeed, dtype=f64), np.ascontiguousarray(vel, dtype=f64), out, tau_col)
+                       np.ascontiguousarray(airspeed, dtype=f64), np.ascontiguousarray(vel, dtype=f64),
+                       q_out, rates, bias, diag)
     else:
-        step = K.step
+        step, record = K.step, K.record
         rows = np.column_stack([t, gyro, accel, airspeed, vel]).tolist()
         for i, row in enumerate(rows):
             step(s, c, *row)
-            out[i] = s[:K.S_IW]
-            tau_col[i] = s[K.S_TAU]
+            record(s, i, q_out, rates, bias, diag)
 
-    q = out[:, K.S_QW:K.S_QZ + 1].copy()
-    roll, pitch, yaw = to_euler_array(q)
     return Estimate(
         t_s=t.copy(),
-        q=q,
-        roll_rad=roll,
-        pitch_rad=pitch,
-        yaw_rad=yaw,
-        rates_rad_s=out[:, K.S_WX:K.S_WZ + 1].copy(),
-        status=out[:, K.S_STATUS].astype(np.int64),
-        accel_weight=out[:, K.S_WEIGHT].copy(),
-        tilt_error_rad=out[:, K.S_TILT_ERR].copy(),
-        gyro_bias_rad_s=out[:, K.S_BX:K.S_BZ + 1].copy(),
-        tau_s=tau_col,
+        q=q_out,
+        rates_rad_s=rates,
+        status=diag[:, 0].astype(np.int64),
+        accel_weight=diag[:, 1],
+        tilt_error_rad=diag[:, 2],
+        gyro_bias_rad_s=bias,
+        tau_s=diag[:, 3],
         predicted_tilt_sigma_rad=params.predicted_tilt_sigma_rad,
         final_state=state_from_vector(s),
     )
@@ -164,4 +178,4 @@ def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = 
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     q = np.where(q[:, :1] < 0, -q, q)
     roll, pitch, yaw = to_euler_array(q)
-    return replace(fwd, q=q, roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw)
+    return replace(fwd, q=q)

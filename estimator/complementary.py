@@ -179,15 +179,20 @@ class ComplementaryFilter:
         acceleration they imply from the specific force; the plain filter ignores them.
         """
         fast = self._fast
-        if fast is not None and airspeed_m_s is None and vel_ned_m_s is None:
+        if fast is not None:
             # The common case, with as little Python as possible: the compiled entry point converts the
             # floats itself (and raises TypeError before touching the state when it cannot). numpy rows are
             # turned into lists first: unpacking a list is several times cheaper than iterating an array.
             try:
                 gx, gy, gz = gyro_rad_s.tolist() if type(gyro_rad_s) is _ndarray else gyro_rad_s
                 ax, ay, az = accel_m_s2.tolist() if type(accel_m_s2) is _ndarray else accel_m_s2
-                return _tuple_new(Attitude, fast(self._s, self._coef, t_s, gx, gy, gz, ax, ay, az, _NAN, _NAN,
-                                                 _NAN, _NAN, self._sigma))
+                if vel_ned_m_s is None:
+                    vn = ve = vd = _NAN
+                else:
+                    vn, ve, vd = vel_ned_m_s.tolist() if type(vel_ned_m_s) is _ndarray else vel_ned_m_s
+                return _tuple_new(Attitude, fast(self._s, self._coef, t_s, gx, gy, gz, ax, ay, az,
+                                                 _NAN if airspeed_m_s is None else airspeed_m_s, vn, ve, vd,
+                                                 self._sigma))
             except (TypeError, ValueError):
                 pass  # the general path below gives these the same treatment as the Python kernel
         try:

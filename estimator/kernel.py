@@ -49,7 +49,15 @@ from __future__ import annotations
 
 import math
 
-from .quaternion import from_euler, multiply, normalize, rotate_body_to_earth, rotation_vector_to_quat, to_euler
+from .quaternion import (
+    from_euler,
+    multiply,
+    normalize,
+    renormalize,
+    rotate_body_to_earth,
+    rotation_vector_to_quat,
+    to_euler,
+)
 from .types import Status
 
 # Status bits as module constants (plain ints, so a compiler sees them as constants).
@@ -64,6 +72,8 @@ ST_AT_REST = Status.AT_REST
 ST_RECOVERY = Status.RECOVERY
 ST_AIDED_AIRSPEED = Status.AIDED_AIRSPEED
 ST_AIDED_VELOCITY = Status.AIDED_VELOCITY
+
+SQRT2 = math.sqrt(2.0)
 
 # ---- state layout -------------------------------------------------------------------------
 S_QW, S_QX, S_QY, S_QZ = 0, 1, 2, 3  # output attitude, body FRD -> NED
@@ -147,6 +157,17 @@ N_COEF = 33
 
 def _clip(x: float, lo: float, hi: float) -> float:
     return lo if x < lo else (hi if x > hi else x)
+
+
+def _tilt_angle(sin_a: float, cos_a: float) -> float:
+    """``atan2(sin_a, cos_a)`` for a unit vector's components. After each step's full correction the angle
+    is small; there the series ``asin(x) = x + x^3/6 + 3 x^5/40 + 5 x^7/112 + 35 x^9/1152 + 63 x^11/2816`` is
+    exact to machine precision for ``x < 0.05`` (the next term is below 3e-19) and far cheaper than ``atan2``."""
+    if sin_a < 0.05 and cos_a > 0.0:
+        x2 = sin_a * sin_a
+        return sin_a * (1.0 + x2 * (1.0 / 6.0 + x2 * (3.0 / 40.0 + x2 * (5.0 / 112.0 + x2 * (
+            35.0 / 1152.0 + x2 * (63.0 / 2816.0))))))
+    return math.atan2(sin_a, cos_a)
 
 
 def _reset(s, c, gx: float, gy: float, gz: float, ax: float, ay: float, az: float) -> None:
@@ -350,7 +371,7 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     a_h2 = (ex * ex + ey * ey) / (dt_j * dt_j)
     tau_h = c[C_HEADING_TAU] * c[C_HEADING_REF_ACCEL] * c[C_HEADING_REF_ACCEL] / a_h2
     half = 0.5 * dpsi * dt_j / (tau_h + dt_j)
-    aw, axq, ayq, azq = normalize(*multiply(math.cos(half), 0.0, 0.0, math.sin(half),
+    aw, axq, ayq, azq = renormalize(*multiply(math.cos(half), 0.0, 0.0, math.sin(half),
                                             s[S_AW], s[S_AX], s[S_AY], s[S_AZ]))
     s[S_AW] = aw
     s[S_AX] = axq
@@ -423,7 +444,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     wy = gy - s[S_BY]
     wz = gz - s[S_BZ]
     dw, dx, dy, dz = rotation_vector_to_quat(wx * dt, wy * dt, wz * dt)
-    iw, ix, iy, iz = normalize(*multiply(s[S_IW], s[S_IX], s[S_IY], s[S_IZ], dw, dx, dy, dz))
+    iw, ix, iy, iz = renormalize(*multiply(s[S_IW], s[S_IX], s[S_IY], s[S_IZ], dw, dx, dy, dz))
     s[S_IW] = iw
     s[S_IX] = ix
     s[S_IY] = iy
@@ -480,10 +501,10 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
         s[S_JY] = 0.0
         s[S_JZ] = 0.0
         s[S_J_T] = 0.0
-    if accel_ok:
-        kq = dt_sample / (c[C_GATE_WINDOW] + dt_sample)
-        s[S_RAWN] += kq * (abs(math.sqrt(fx * fx + fy * fy + fz * fz) - g) - s[S_RAWN])
     f_norm = math.sqrt(lx * lx + ly * ly + lz * lz)
+    if accel_ok:  # the gate's mean |norm - g| of the compensated specific force, over this step (or interval)
+        kq = dt_lp / (c[C_GATE_WINDOW] + dt_lp)
+        s[S_RAWN] += kq * (abs(f_norm - g) - s[S_RAWN])
     if not ((accel_ok or velocity_aided) and f_norm > c[C_MIN_ACCEL]):
         s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
         _bias_at_rest(s, c, dt, at_rest)
@@ -491,7 +512,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
 
     # instantaneous disagreement between measured and predicted vertical (diagnostic)
     ex, ey, ez = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], lx, ly, lz)
-    s[S_TILT_ERR] = math.atan2(math.sqrt(ex * ex + ey * ey), -ez)
+    s[S_TILT_ERR] = _tilt_angle(math.sqrt(ex * ex + ey * ey) / f_norm, -ez / f_norm)
 
     # 4. adaptive tau from the RMS linear acceleration and body rate over stats_window_s
     kd = dt_lp / (c[C_STATS_WINDOW] + dt_lp)
@@ -515,8 +536,8 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
         s[S_VZ] = 0.0
         s[S_LP_INIT] = 1.0
     dt = dt_lp
-    om = math.sqrt(2.0) / tau
-    den = 1.0 + math.sqrt(2.0) * om * dt + om * om * dt * dt
+    om = SQRT2 / tau
+    den = 1.0 + SQRT2 * om * dt + om * om * dt * dt
     k2 = dt * om * om
     s[S_VX] = (s[S_VX] + k2 * (lx - s[S_LX])) / den
     s[S_VY] = (s[S_VY] + k2 * (ly - s[S_LY])) / den
@@ -536,7 +557,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     uy /= un
     uz /= un
     sxy = math.sqrt(ux * ux + uy * uy)
-    phi = math.atan2(sxy, -uz)
+    phi = _tilt_angle(sxy, -uz)
     # correction rate vector (NED, horizontal): axis (-uy, ux, 0) / sxy, angle phi per step
     if sxy > 1e-12:
         crx = -phi * uy / sxy / dt
@@ -585,7 +606,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
                 uy /= un
                 uz /= un
                 sxy = math.sqrt(ux * ux + uy * uy)
-                phi = math.atan2(sxy, -uz)
+                phi = _tilt_angle(sxy, -uz)
             elif s[S_GATED_T] > c[C_GATE_RECOVERY]:
                 s[S_FORCE_T] = c[C_GATE_RECOVERY_ON]
                 gated = False
@@ -606,9 +627,15 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
         status |= ST_ACCEL_USED
         s[S_WEIGHT] = dt / (tau + dt)
         if sxy > 1e-12:
-            half = 0.5 * phi
-            sh = math.sin(half) / sxy
-            aw, axq, ayq, azq = normalize(*multiply(math.cos(half), -uy * sh, ux * sh, 0.0,
+            # the rotation by phi about (-uy, ux, 0) / sxy: with sxy = sin(phi) and -uz = cos(phi) its half-angle
+            # terms are cos(phi/2) = sqrt((1 + cos(phi)) / 2) and sin(phi/2) / sin(phi) = 1 / (2 cos(phi/2))
+            ch = math.sqrt(0.5 * (1.0 - uz))
+            if ch > 0.1:
+                sh = 0.5 / ch
+            else:  # near a half turn: the direct form is the accurate one
+                ch = math.cos(0.5 * phi)
+                sh = math.sin(0.5 * phi) / sxy
+            aw, axq, ayq, azq = renormalize(*multiply(ch, -uy * sh, ux * sh, 0.0,
                                                     s[S_AW], s[S_AX], s[S_AY], s[S_AZ]))
             s[S_AW] = aw
             s[S_AX] = axq
@@ -623,9 +650,28 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
                 s[S_BZ] -= kb * rbz
     _bias_at_rest(s, c, dt_sample, at_rest)
 
-    qw, qx, qy, qz = normalize(*multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz))
+    qw, qx, qy, qz = renormalize(*multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz))
     s[S_QW] = qw
     s[S_QX] = qx
     s[S_QY] = qy
     s[S_QZ] = qz
     return status
+
+
+def record(s, i: int, q_out, rates_out, bias_out, diag_out) -> None:
+    """Row ``i`` of the batch outputs from the state after a step: attitude, body rates, bias and the
+    diagnostics (status bits, accel weight, tilt error, tau). One function for both batch paths."""
+    q_out[i, 0] = s[S_QW]
+    q_out[i, 1] = s[S_QX]
+    q_out[i, 2] = s[S_QY]
+    q_out[i, 3] = s[S_QZ]
+    rates_out[i, 0] = s[S_WX]
+    rates_out[i, 1] = s[S_WY]
+    rates_out[i, 2] = s[S_WZ]
+    bias_out[i, 0] = s[S_BX]
+    bias_out[i, 1] = s[S_BY]
+    bias_out[i, 2] = s[S_BZ]
+    diag_out[i, 0] = s[S_STATUS]
+    diag_out[i, 1] = s[S_WEIGHT]
+    diag_out[i, 2] = s[S_TILT_ERR]
+    diag_out[i, 3] = s[S_TAU]

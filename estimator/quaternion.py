@@ -16,6 +16,7 @@ import numpy as np
 __all__ = [
     "multiply",
     "normalize",
+    "renormalize",
     "rotation_vector_to_quat",
     "rotate_body_to_earth",
     "from_euler",
@@ -48,19 +49,33 @@ def normalize(w: float, x: float, y: float, z: float) -> tuple[float, float, flo
     return w / n, x / n, y / n, z / n
 
 
+def renormalize(w: float, x: float, y: float, z: float) -> tuple[float, float, float, float]:
+    """:func:`normalize` for a quaternion that is already unit to rounding (a product of unit quaternions):
+    one Newton step ``q (3 - |q|^2) / 2`` instead of a square root, with the same sign convention."""
+    k = 0.5 * (3.0 - (w * w + x * x + y * y + z * z))
+    if w < 0.0:
+        k = -k
+    return w * k, x * k, y * k, z * k
+
+
 def rotation_vector_to_quat(rx: float, ry: float, rz: float) -> tuple[float, float, float, float]:
     """``exp(r / 2)``: the rotation by angle ``|r|`` about the axis ``r / |r|``.
 
     Used for gyro integration: over a step ``dt`` at constant body rate ``omega`` the attitude
-    moves by exactly ``q <- q * exp(omega dt / 2)`` (no small-angle approximation); near zero the
-    series ``sin(a/2)/a = 1/2 - a^2/48`` keeps it accurate to machine precision.
+    moves by exactly ``q <- q * exp(omega dt / 2)`` (no small-angle approximation). For the usual small
+    step (``|r| < 0.1`` rad) the Taylor series of ``cos(h)`` and ``sin(h) / (2 h)``, ``h = |r| / 2``, to the
+    ``h^8`` term give the same value to machine precision (the next term is below 3e-20) without a square
+    root, a sine or a cosine.
     """
-    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if angle < 1e-6:
-        s = 0.5 - angle * angle / 48.0
-    else:
-        s = math.sin(0.5 * angle) / angle
-    return math.cos(0.5 * angle), rx * s, ry * s, rz * s
+    a2 = rx * rx + ry * ry + rz * rz
+    if a2 < 0.01:
+        h2 = 0.25 * a2
+        c = 1.0 - h2 / 2.0 * (1.0 - h2 / 12.0 * (1.0 - h2 / 30.0 * (1.0 - h2 / 56.0)))
+        s = 0.5 * (1.0 - h2 / 6.0 * (1.0 - h2 / 20.0 * (1.0 - h2 / 42.0 * (1.0 - h2 / 72.0))))
+        return c, rx * s, ry * s, rz * s
+    angle = math.sqrt(a2)
+    return math.cos(0.5 * angle), rx * (math.sin(0.5 * angle) / angle), ry * (math.sin(0.5 * angle) / angle), \
+        rz * (math.sin(0.5 * angle) / angle)
 
 
 def rotate_body_to_earth(

@@ -134,6 +134,26 @@ def _up_in_body(q: np.ndarray) -> np.ndarray:
     return rotate_array(conjugate_array(q), np.broadcast_to([0.0, 0.0, -1.0], q.shape[:-1] + (3,)))
 
 
+def _time_reversed(state: FilterState, t_start_s: float) -> FilterState | None:
+    """The forward pass's final state as the backward pass's initial one: the same attitude, frames, bias
+    estimate, heading alignment and filter memory, with every rate and velocity negated (time runs the other
+    way) and the integrals over the current velocity interval and heading window emptied. The backward pass
+    then starts where the forward one ended instead of from scratch (unknown bias, unknown heading)."""
+    if not state.initialised or state.memory is None:
+        return None
+    s = [0.0] * K.N_STATE
+    s[K.S_IW:] = list(state.memory)
+    m = K.S_IW
+    for i in (K.S_VX, K.S_VY, K.S_VZ, K.S_RGX, K.S_RGY, K.S_RGZ, K.S_AS, K.S_GVN, K.S_GVE, K.S_GVD,
+              K.S_CRX, K.S_CRY):
+        s[i] = -s[i]
+    for i in (K.S_JX, K.S_JY, K.S_JZ, K.S_J_T, K.S_HWX, K.S_HWY, K.S_HWZ, K.S_HWN, K.S_HWE, K.S_HW_T):
+        s[i] = 0.0
+    s[K.S_AS_T] = s[K.S_GV_T] = t_start_s  # the last aiding samples are those of the first backward sample
+    return FilterState(q=state.q, gyro_bias_rad_s=tuple(-b for b in state.gyro_bias_rad_s), t_last_s=t_start_s,
+                       initialised=True, memory=tuple(s[m:]))
+
+
 def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None, *, airspeed_m_s=None,
                      vel_ned_m_s=None, backend: str | None = None) -> Estimate:
     """Acausal estimate for log analysis: uses the future as well as the past.
@@ -142,7 +162,8 @@ def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = 
     mean of the two passes' body-frame vertical, the heading that of the forward pass. Running backwards,
     sample ``i`` is reached from ``i + 1``: the rate over that step is ``-gyro[i + 1]`` (sample ``k``
     carries the rate over ``(t[k-1], t[k]]``), and velocity and airspeed are negated so that their time
-    derivative and ``omega x v`` keep their physical sign. Diagnostics are the forward pass's.
+    derivative and ``omega x v`` keep their physical sign. The backward pass starts from the forward pass's
+    final state, time-reversed. Diagnostics are the forward pass's.
     """
     params = params if params is not None else FilterParams()
     t = np.asarray(t_s, dtype=float).reshape(-1)
@@ -156,8 +177,8 @@ def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = 
     gyro_back = -np.concatenate([gyro[-1:], gyro[:0:-1]], axis=0)
     as_back = None if airspeed_m_s is None else -np.asarray(airspeed_m_s, float)[::-1]
     vel_back = None if vel_ned_m_s is None else -np.asarray(vel_ned_m_s, float)[::-1]
-    bwd = estimate(t_back, gyro_back, accel[::-1], params, airspeed_m_s=as_back, vel_ned_m_s=vel_back,
-                   backend=backend)
+    bwd = estimate(t_back, gyro_back, accel[::-1], params, initial_state=_time_reversed(fwd.final_state, t_back[0]),
+                   airspeed_m_s=as_back, vel_ned_m_s=vel_back, backend=backend)
     q_b = bwd.q[::-1]
     u_f = _up_in_body(fwd.q)
     u_b = _up_in_body(q_b)

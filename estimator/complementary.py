@@ -52,8 +52,9 @@ def coefficients(params: FilterParams) -> list[float]:
     c[K.C_AID_TAU] = p.aiding_accel_tau_s
     c[K.C_REST_SPEED] = p.rest_max_speed_m_s
     c[K.C_REST_TURN] = p.rest_max_tilt_change_rad
-    c[K.C_HEADING_MIN_ACCEL] = p.heading_aiding_min_accel_m_s2
+    c[K.C_HEADING_MIN_DV] = p.heading_min_dv_m_s
     c[K.C_HEADING_TAU] = p.heading_aiding_tau_s
+    c[K.C_HEADING_WINDOW] = p.heading_window_s
     c[K.C_HEADING_REF_ACCEL] = p.heading_aiding_ref_accel_m_s2
     return c
 

@@ -116,7 +116,11 @@ S_JX, S_JY, S_JZ = 58, 59, 60  # integral of the specific force in I since the l
 S_GV_N = 61  # velocity samples seen since initialisation (their interval integral is valid when >= 1)
 S_RAWN = 63  # gate: mean |norm of the (compensated) specific force - g| over the gate window, m/s^2
 S_RA0X, S_RA0Y, S_RA0Z = 64, 65, 66  # rest: accelerometer mean direction when the rest period began
-N_STATE = 67
+S_HEAD_KNOWN = 67  # 1.0 once velocity aiding has aligned the heading
+S_HWX, S_HWY, S_HWZ = 68, 69, 70  # heading window: specific force integrated in I, m/s
+S_HWN, S_HWE = 71, 72  # heading window: horizontal velocity change, m/s NED
+S_HW_T = 73  # heading window: duration, s
+N_STATE = 74
 
 # ---- coefficient layout (derived once from FilterParams) -----------------------------------
 C_TAU = 0  # plain filter: tau; gated filter: fixed tau if C_ADAPT == 0
@@ -148,11 +152,12 @@ C_STARTUP_TAU = 25
 C_AID_TIMEOUT = 26
 C_AID_TAU = 27
 C_REST_SPEED = 28
-C_HEADING_MIN_ACCEL = 29
+C_HEADING_MIN_DV = 29
 C_HEADING_TAU = 30
-C_HEADING_REF_ACCEL = 31
+C_HEADING_WINDOW = 31
 C_REST_TURN = 32
-N_COEF = 33
+C_HEADING_REF_ACCEL = 33
+N_COEF = 34
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -352,31 +357,57 @@ def _bias_at_rest(s, c, dt: float, at_rest: bool) -> None:
     s[S_BZ] = _clip(s[S_BZ], -blim, blim)
 
 
-def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float) -> None:
-    """2b. Heading from velocity: over a velocity interval the specific force integrated in NED must equal
-    ``dv - g dt``. Its horizontal part is a second vector besides gravity, so when the horizontal acceleration
-    is large enough the heading of ``q_A`` is turned (first order, ``heading_aiding_tau_s``) to match it.
-    Without this, the gyro's heading drift (scale factor over many turns) rotates the subtracted centripetal
-    acceleration and leaves a tilt error of about ``(a / g) * heading error``."""
-    mx, my, _mz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_JX], s[S_JY], s[S_JZ])
-    ex = dvn
-    ey = dve
-    limit = c[C_HEADING_MIN_ACCEL] * dt_j
-    if c[C_HEADING_MIN_ACCEL] <= 0.0 or ex * ex + ey * ey < limit * limit or mx * mx + my * my < limit * limit:
+def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float) -> bool:
+    """2b. Heading from velocity. Over any stretch of time the specific force integrated in NED must equal
+    ``dv - g dt``; its horizontal part is a second vector besides gravity, so when the velocity has changed
+    enough the heading of ``q_A`` can be measured. The intervals are summed into windows of
+    ``heading_window_s``: the same physics holds over the window, and its velocity change stands far above the
+    GPS noise (one 5 Hz interval does not). The first window with a horizontal change above
+    ``heading_min_dv_m_s`` aligns the heading outright (the gyro's yaw starts at 0 whatever the vehicle's
+    heading); later ones correct it with time constant ``heading_aiding_tau_s``. Without this, the heading
+    error rotates the subtracted acceleration and leaves a tilt error of about ``(a / g) * heading error``."""
+    if c[C_HEADING_MIN_DV] <= 0.0:  # switched off: the gyro's heading is taken as it is
+        s[S_HEAD_KNOWN] = 1.0
         return
+    s[S_HWX] += s[S_JX]
+    s[S_HWY] += s[S_JY]
+    s[S_HWZ] += s[S_JZ]
+    s[S_HWN] += dvn
+    s[S_HWE] += dve
+    s[S_HW_T] += dt_j
+    limit = c[C_HEADING_MIN_DV]
+    skip = s[S_HEAD_KNOWN] < 0.5 and s[S_HWN] * s[S_HWN] + s[S_HWE] * s[S_HWE] > limit * limit / 9.0
+    if s[S_HW_T] < c[C_HEADING_WINDOW]:
+        return skip
+    mx, my, _mz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_HWX], s[S_HWY], s[S_HWZ])
+    ex = s[S_HWN]
+    ey = s[S_HWE]
+    window = s[S_HW_T]
+    s[S_HWX] = 0.0
+    s[S_HWY] = 0.0
+    s[S_HWZ] = 0.0
+    s[S_HWN] = 0.0
+    s[S_HWE] = 0.0
+    s[S_HW_T] = 0.0
+    if ex * ex + ey * ey < limit * limit or mx * mx + my * my < limit * limit:
+        return skip
     # rotation about NED z (down) taking m_h onto e_h
     dpsi = math.atan2(mx * ey - my * ex, mx * ex + my * ey)
-    # the heading measurement's noise falls with the acceleration: information ~ |a_h|^2, so the time
-    # constant is heading_aiding_tau_s at heading_aiding_ref_accel_m_s2 and scales with (a_ref / |a_h|)^2
-    a_h2 = (ex * ex + ey * ey) / (dt_j * dt_j)
-    tau_h = c[C_HEADING_TAU] * c[C_HEADING_REF_ACCEL] * c[C_HEADING_REF_ACCEL] / a_h2
-    half = 0.5 * dpsi * dt_j / (tau_h + dt_j)
+    if s[S_HEAD_KNOWN] > 0.5:
+        # the measurement's noise falls with the acceleration (information ~ a_h^2): the time constant is
+        # heading_aiding_tau_s at heading_aiding_ref_accel_m_s2 and scales with (a_ref / a_h)^2
+        a_h2 = (ex * ex + ey * ey) / (window * window)
+        tau_h = c[C_HEADING_TAU] * c[C_HEADING_REF_ACCEL] * c[C_HEADING_REF_ACCEL] / a_h2
+        dpsi *= window / (tau_h + window)
+    s[S_HEAD_KNOWN] = 1.0
+    half = 0.5 * dpsi
     aw, axq, ayq, azq = renormalize(*multiply(math.cos(half), 0.0, 0.0, math.sin(half),
-                                            s[S_AW], s[S_AX], s[S_AY], s[S_AZ]))
+                                              s[S_AW], s[S_AX], s[S_AY], s[S_AZ]))
     s[S_AW] = aw
     s[S_AX] = axq
     s[S_AY] = ayq
     s[S_AZ] = azq
+    return False
 
 
 def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
@@ -460,6 +491,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     velocity_aided = s[S_GV_N] > 0.5 and t - s[S_GV_T] <= c[C_AID_TIMEOUT]
     fx, fy, fz = ax, ay, az
     dt_lp = dt  # the step of the low-pass (and of everything after it)
+    skip_interval = False
     if velocity_aided:
         # Velocity (GPS) aiding without differentiation: between two velocity samples the specific force
         # integrated in I equals q_A^-1 (dv) plus the gravity part; so the gravity part over the interval is
@@ -475,9 +507,15 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
             _bias_at_rest(s, c, dt, at_rest)
             return status | ST_AIDED_VELOCITY
         dt_lp = s[S_J_T]
-        _heading_from_velocity(s, c, dt_lp, vn - s[S_GVN], ve - s[S_GVE], vd - s[S_GVD])
-        dvx, dvy, dvz = rotate_body_to_earth(s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ],
-                                             vn - s[S_GVN], ve - s[S_GVE], vd - s[S_GVD])
+        skip_interval = _heading_from_velocity(s, c, dt_lp, vn - s[S_GVN], ve - s[S_GVE])
+        dvn = vn - s[S_GVN]
+        dve = ve - s[S_GVE]
+        if s[S_HEAD_KNOWN] < 0.5:
+            # Heading not known yet: the horizontal velocity change cannot be placed in our frame, so only the
+            # vertical part is compensated (a sustained horizontal acceleration keeps the interval out, above)
+            dvn = 0.0
+            dve = 0.0
+        dvx, dvy, dvz = rotate_body_to_earth(s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ], dvn, dve, vd - s[S_GVD])
         lx = (s[S_JX] - dvx) / dt_lp
         ly = (s[S_JY] - dvy) / dt_lp
         lz = (s[S_JZ] - dvz) / dt_lp
@@ -501,6 +539,11 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
         s[S_JY] = 0.0
         s[S_JZ] = 0.0
         s[S_J_T] = 0.0
+    if skip_interval:
+        s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
+        _bias_at_rest(s, c, dt_sample, at_rest)
+        return status
+
     f_norm = math.sqrt(lx * lx + ly * ly + lz * lz)
     if accel_ok:  # the gate's mean |norm - g| of the compensated specific force, over this step (or interval)
         kq = dt_lp / (c[C_GATE_WINDOW] + dt_lp)

@@ -22,11 +22,11 @@ _POSITIVE = (
     "bias_rest_tau_s", "rest_max_speed_m_s", "rest_max_tilt_change_rad", "gate_window_s",
     "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2", "gate_resume_angle_rad", "gate_recovery_s",
     "gate_recovery_on_s", "startup_tau_s", "aiding_timeout_s", "aiding_accel_tau_s",
-    "heading_aiding_tau_s", "heading_aiding_ref_accel_m_s2"
+    "heading_aiding_tau_s", "heading_window_s", "heading_aiding_ref_accel_m_s2"
 )
 _NON_NEGATIVE = (
     "min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s",
-    "heading_aiding_min_accel_m_s2"
+    "heading_min_dv_m_s"
 )
 
 DEFAULT_TAU_S = 2.0
@@ -165,14 +165,21 @@ class FilterParams:
     aiding_timeout_s: float = 1.0
     """Gated filter: airspeed or velocity older than this (s) is no longer used. Default 1 s."""
 
-    heading_aiding_min_accel_m_s2: float = 2.0
-    """Gated filter: with velocity aiding, the heading is corrected toward the direction of the horizontal
-    acceleration when that acceleration exceeds this (m/s^2); 0 switches it off. Default 2 m/s^2."""
+    heading_window_s: float = 2.0
+    """Gated filter: with velocity aiding, the heading is measured over windows of this length (s): the
+    specific force integrated over a window, turned into NED, must match the window's velocity change.
+    Default 2 s."""
+
+    heading_min_dv_m_s: float = 1.0
+    """Gated filter: a window is used for the heading when its horizontal velocity change exceeds this
+    (m/s, about seven times the noise of a difference of two GPS velocities); the first such window aligns the
+    heading, which starts unknown; 0 switches heading from velocity off (the gyro's heading is then trusted).
+    Default 1 m/s."""
 
     heading_aiding_tau_s: float = 4.0
-    """Gated filter: time constant of that heading correction (s) at a horizontal acceleration of
-    ``heading_aiding_ref_accel_m_s2``; it scales with ``(a_ref / a_h)^2`` (the measurement's information grows
-    with the acceleration squared). Default 4 s."""
+    """Gated filter: time constant of the heading correction once aligned (s), at a horizontal acceleration of
+    ``heading_aiding_ref_accel_m_s2``; it scales with ``(a_ref / a_h)^2``, since the measurement's information
+    grows with the acceleration squared. Default 4 s."""
 
     heading_aiding_ref_accel_m_s2: float = 5.0
     """Gated filter: the horizontal acceleration at which the heading correction has time constant

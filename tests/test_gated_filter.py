@@ -50,15 +50,25 @@ def test_airspeed_aiding_holds_tilt_through_a_sustained_turn(turn):
     assert plain.max() > 0.8 * bank  # the paper's problem: the plain filter follows the apparent vertical
 
 
-def test_gps_velocity_aiding_at_5_hz(turn):
+@pytest.mark.parametrize("heading_deg", [0.0, 100.0])
+def test_gps_velocity_aiding_at_5_hz(turn, heading_deg):
+    """The filter's yaw starts at 0: the vehicle's real heading (here 0 or 100 degrees) must not matter."""
+    from estimator import quaternion
+
     bank, (t, gyro, accel, q, _airspeed, vel) = turn
     rng = np.random.default_rng(9)
     noisy = vel + rng.standard_normal(vel.shape) * 0.1  # 0.1 m/s GPS velocity noise
     gps = np.where((np.arange(len(t)) % 40 == 0)[:, None], noisy, np.nan)  # 5 Hz
+    qz = np.array(quaternion.from_euler(0.0, 0.0, math.radians(heading_deg)))
+    q = quaternion.multiply_array(qz, q)
+    gps = quaternion.rotate_array(np.broadcast_to(qz, (len(t), 4)), gps)
     est = estimate(t, gyro, accel, FilterParams(), vel_ned_m_s=gps)
     err = tilt_deg(est, q)
     assert (est.status & Status.AIDED_VELOCITY).mean() > 0.99
-    assert metrics.rmse(err) < 0.4 and err[t > 5].max() < 2.5  # measured 0.13-0.22 / 0.55-1.76
+    # measured 0.73/1.02, 0.60/0.97, 0.50/1.10 (bank 15, 30, 60), the same at either heading
+    assert metrics.rmse(err) < 1.0 and err[t > 5].max() < 1.6
+    plain = tilt_deg(estimate(t, gyro, accel, FilterParams(plain=True, tau_s=2.0)), q)
+    assert metrics.rmse(err) < 0.15 * metrics.rmse(plain)
 
 
 def test_gate_closes_in_a_steep_unaided_turn_and_halves_the_error():

@@ -144,15 +144,6 @@ def _job(path: Path, params, imu, boot, output, report, offline=False) -> dict:
         return {"log": str(path), "error": str(exc)}
 
 
-def _progress(done: int, total: int, name: str) -> None:
-    width = 30
-    filled = int(width * done / max(total, 1))
-    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {name[:40]:<40}")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
-
-
 def _run_many(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
@@ -179,17 +170,20 @@ def _run_many(args: argparse.Namespace) -> int:
              args.output / f"{stems[p]}.estimate.csv" if args.output else None,
              args.report / stems[p] if args.report else None, args.offline) for p in args.inputs]
     summaries: dict[Path, dict] = {}
-    _progress(0, len(jobs), "")
+    from .progress import ProgressBar
+
+    progress = ProgressBar("gyrovert replay")
+    progress(0, len(jobs))
     if args.jobs == 1:
         for j in jobs:
             summaries[j[0]] = _job(*j)
-            _progress(len(summaries), len(jobs), j[0].name)
+            progress(len(summaries), len(jobs), j[0].name)
     else:
         with ProcessPoolExecutor(max_workers=args.jobs) as pool:
             futures = {pool.submit(_job, *j): j[0] for j in jobs}
             for fut in as_completed(futures):
                 summaries[futures[fut]] = fut.result()
-                _progress(len(summaries), len(jobs), futures[fut].name)
+                progress(len(summaries), len(jobs), futures[fut].name)
     ordered = [summaries[p] for p in args.inputs]
     table = summary_table(ordered)
     if args.report is not None:

@@ -22,6 +22,8 @@ import math
 import sys
 from pathlib import Path
 
+from .progress import ProgressBar
+
 HELP = "measure IMU noise (Allan deviation) on a still record and recommend tau"
 
 _LONG_RECORD_SAMPLES = 200_000
@@ -51,25 +53,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                           "when stderr is a terminal)")
     p.add_argument("--gravity", type=float, default=None, metavar="G",
                    help="local gravity in m/s^2 for eqs. (6), (7) (default 9.80665)")
-
-
-class ProgressBar:
-    """``[#######.......]  45 % label`` redrawn in place on stderr."""
-
-    def __init__(self, label: str, stream=None, width: int = 30) -> None:
-        self.label, self.stream, self.width = label, stream or sys.stderr, width
-        self.shown = -1
-
-    def __call__(self, fraction: float) -> None:
-        percent = int(100 * min(max(fraction, 0.0), 1.0))
-        if percent == self.shown:
-            return
-        self.shown = percent
-        filled = percent * self.width // 100
-        self.stream.write(f"\r[{'#' * filled}{'.' * (self.width - filled)}] {percent:3d} % {self.label}")
-        if percent == 100:
-            self.stream.write("\n")
-        self.stream.flush()
 
 
 def _clean(value):
@@ -325,7 +308,7 @@ def run(args: argparse.Namespace) -> int:
         show = len(table) >= _LONG_RECORD_SAMPLES and sys.stderr.isatty()
     try:
         result = analyse(table, args.start, args.end, gravity,
-                         progress=ProgressBar("Allan deviation, 6 axes") if show else None)
+                         progress=ProgressBar("Allan deviation, 6 axes", unit=None).fraction if show else None)
     except ValueError as exc:
         print(f"gyrovert tune: {args.input}: {exc}", file=sys.stderr)
         return 1

@@ -110,11 +110,12 @@ def run(args: argparse.Namespace) -> int:
         print(f"gyrovert sim: bad option: {exc}", file=sys.stderr)
         return 2
 
+    from mavlink_bridge.progress import ProgressBar
+
     from .bench import run_bench
     from .jsbsim_adapter import TrimError
-    from .progress import ProgressBar
 
-    bar = ProgressBar(f"gyrovert sim {args.scenario}")
+    bar = ProgressBar(f"gyrovert sim {args.scenario}", unit=" s simulated")
     try:
         result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu, rate_hz=args.rate,
                            seed=args.seed, duration_s=args.duration, params=params, imu_overrides=overrides,

@@ -124,7 +124,7 @@ def test_errors_are_reported_not_raised(tmp_path, capsys):
 
 def test_progress_bar(static_csv, capsys):
     code, _, err = run_cli("tune", static_csv, "--progress", "--json", capsys=capsys)
-    assert code == 0 and "100 % Allan deviation" in err
+    assert code == 0 and "Allan deviation, 6 axes [" in err and "100%" in err
 
 
 def test_help_does_not_import_matplotlib():

@@ -14,6 +14,8 @@ from collections.abc import Sequence
 # name -> module implementing it
 SUBCOMMANDS: dict[str, str] = {
     "replay": "mavlink_bridge.replay",
+    "bridge": "mavlink_bridge.bridge_cli",
+    "vfc": "mavlink_bridge.vfc_cli",
 }
 
 

@@ -1,0 +1,428 @@
+"""The live bridge: the autopilot's IMU in, gyrovert's attitude out, for hours, through bad links.
+
+One loop, one thread: wait for a datagram (or a chunk of a serial / TCP stream), parse it, feed
+every IMU sample from the autopilot to the estimator, and answer with ``ATTITUDE`` and
+``ATTITUDE_QUATERNION`` right away (latency is the time it takes to do that once). Between
+datagrams: heartbeat at 1 Hz, stream requests, diagnostics, the status line.
+
+Who is the autopilot: the first heartbeat from a component that is an autopilot (``autopilot`` field
+not ``MAV_AUTOPILOT_INVALID``, not a ground station or companion), or the one given with
+``autopilot_sysid`` / ``autopilot_compid``. Its system and component ids are kept for the life of
+the process; over UDP its address too, until it has been silent for ``link_timeout_s`` (so a
+restarted autopilot on a new port is found again). Everything else is ignored and counted: that is
+the source filter. With signing required, unsigned and badly signed input never gets that far.
+
+Bad input is counted and skipped, never raised: bad frames, bad CRCs and signatures (pymavlink's
+``BAD_DATA``), samples with non-finite or implausible values, timestamps that repeat or go back.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+import time
+import traceback
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import asdict
+from pathlib import Path
+
+from estimator import ComplementaryFilter, FilterParams, ImuSample, Status
+
+from . import decode, encode
+from .bridge_options import BridgeOptions
+from .connection import open_link
+from .logfmt import event
+from .mav import COMP_ID_ONBOARD_COMPUTER, mavlink, new_parser, reset_parser
+from .signing import SigningPolicy, enable_signing, signing_counts
+from .stream_request import StreamRequester
+from .timebase import ClockVerdict, SampleClock
+
+__all__ = ["BridgeOptions", "Bridge", "PLAUSIBLE_GYRO_RAD_S", "PLAUSIBLE_ACCEL_M_S2"]
+
+PLAUSIBLE_GYRO_RAD_S = 70.0
+"""A gyro reading above this norm (4000 deg/s, twice the widest MEMS range) is garbage, not motion."""
+PLAUSIBLE_ACCEL_M_S2 = 400.0
+"""An accelerometer reading above this norm (about 40 g) is garbage."""
+AIDING_MAX_AGE_S = 1.0
+"""Airspeed / velocity older than this (by arrival) are not passed to the estimator."""
+
+_FLOAT32_MAX = 3.4e38
+_NON_AUTOPILOT_TYPES = {mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_TYPE_GIMBAL,
+                        mavlink.MAV_TYPE_ADSB, mavlink.MAV_TYPE_CAMERA}
+
+
+class Bridge:
+    """The bridge's state and loop. ``run(should_stop)`` until ``should_stop()`` is true."""
+
+    def __init__(self, opts: BridgeOptions, params: FilterParams, signing: SigningPolicy,
+                 log: logging.Logger, clock: Callable[[], float] = time.monotonic) -> None:
+        self.opts = opts
+        self.params = params
+        self.log = log
+        self.now = clock
+        self.profile = opts.profile
+        self.imu_name = opts.imu_message_name
+        self.link = open_link(opts.connect, opts.baud)
+        self.mav = new_parser(src_system=opts.autopilot_sysid or 1, src_component=COMP_ID_ONBOARD_COMPUTER)
+        self.signing = signing
+        enable_signing(self.mav, signing)
+        self.filter = ComplementaryFilter(params)
+        self.clock = SampleClock(params.max_gap_s)
+        self.streams = StreamRequester()
+        self.count: Counter[str] = Counter()
+        self.autopilot: tuple[int, int] | None = None
+        self.autopilot_addr: object = None
+        self.autopilot_last_seen = -math.inf
+        self.autopilot_lost = False
+        self.unix_minus_boot_us: int | None = None
+        self.airspeed: tuple[float, float] | None = None  # (value m/s, arrival s)
+        self.vel_ned: tuple[tuple[float, float, float], float] | None = None
+        self.last_att = None
+        self.last_att_boot_ms = 0
+        self.last_out_t_s = -math.inf
+        self._t0 = self.now()
+        self._next_heartbeat = self._t0
+        self._next_diag = self._t0
+        self._next_status = self._t0 + opts.status_interval_s if opts.status_interval_s else math.inf
+        self._next_rate_check = self._t0 + 1.0
+        self._rate_window = (self._t0, 0)
+        self._rate_low_windows = 0
+        self._status_prev = (self._t0, Counter())
+        self.imu_rate_hz = 0.0
+
+    # ------------------------------------------------------------------ loop
+    def run(self, should_stop: Callable[[], bool]) -> int:
+        event(self.log, logging.INFO, "start", connect=self.opts.connect, autopilot=self.opts.autopilot,
+              imu=f"{self.imu_name}[{self.opts.imu_id}]", tau_s=self.params.resolved_tau_s,
+              signing=("required" if self.signing.require else "on") if self.signing.key else "off")
+        deadline = self._t0 + self.opts.duration_s if self.opts.duration_s else math.inf
+        while not should_stop():
+            now = self.now()
+            if now >= deadline:
+                break
+            if self.link.wait(0.02):
+                for data, addr in self.link.read():
+                    self.handle_bytes(data, addr)
+            self.periodic(self.now())
+        self.write_stats()
+        event(self.log, logging.INFO, "stop", **self.summary_fields())
+        self.link.close()
+        return 0
+
+    # ------------------------------------------------------------------ input
+    def handle_bytes(self, data: bytes, addr: object) -> None:
+        """Parse one datagram (or stream chunk); never raises."""
+        self.count["datagrams"] += 1
+        try:
+            msgs = self.mav.parse_buffer(data) or []
+        except Exception:  # robust parsing should not raise; a parser bug must not end the process
+            self.count["parser_errors"] += 1
+            reset_parser(self.mav)
+            return
+        if self.link.datagram and reset_parser(self.mav):
+            self.count["truncated_frames"] += 1
+        for msg in msgs:
+            try:
+                self.handle_message(msg, addr)
+            except Exception as exc:  # counted and logged (first few with the traceback), never fatal
+                self.count["internal_errors"] += 1
+                if self.count["internal_errors"] <= 3:
+                    event(self.log, logging.ERROR, "internal_error", message=msg.get_type(), error=repr(exc),
+                          trace=traceback.format_exc(limit=3))
+
+    def handle_message(self, msg, addr: object) -> None:
+        kind = msg.get_type()
+        if kind == "BAD_DATA":
+            reason = str(getattr(msg, "reason", ""))
+            if "signature" in reason:
+                self.count["rejected_signature"] += 1
+            elif "CRC" in reason:
+                self.count["bad_crc"] += 1
+            elif "prefix" in reason:
+                self.count["garbage_bytes"] += 1
+            else:
+                self.count["bad_frames"] += 1
+            return
+        if kind == "UNKNOWN" or kind.startswith("UNKNOWN"):
+            self.count["unknown_messages"] += 1
+            return
+        src = (msg.get_srcSystem(), msg.get_srcComponent())
+        now = self.now()
+        if kind == "HEARTBEAT":
+            self._maybe_lock_autopilot(msg, src, addr, now)
+        if src != self.autopilot or (self.link.datagram and self.autopilot_addr is not None
+                                     and addr != self.autopilot_addr):
+            self.count["foreign_imu" if kind in decode.IMU_MESSAGES else "foreign_messages"] += 1
+            return
+        self.autopilot_last_seen = now
+        if self.autopilot_lost:
+            self.autopilot_lost = False
+            event(self.log, logging.INFO, "autopilot_back", sysid=src[0], compid=src[1])
+        if kind in decode.IMU_MESSAGES:
+            if kind == self.imu_name and decode.imu_instance(msg) == self.opts.imu_id:
+                self.on_imu(msg, now)
+            else:
+                self.count["other_imu"] += 1
+        elif kind == "COMMAND_ACK":
+            st = self.streams.on_ack(int(msg.command), int(msg.result))
+            if st is not None:
+                if st.result == "accepted":
+                    event(self.log, logging.INFO, "stream_accepted", message=st.name, rate_hz=st.accepted_hz,
+                          denied=st.denied or "none")
+                elif st.result != "pending":
+                    event(self.log, logging.WARNING, "stream_refused", message=st.name, result=st.result,
+                          denied=st.denied or "none")
+                else:
+                    event(self.log, logging.INFO, "stream_denied_stepping_down", message=st.name,
+                          next_rate_hz=st.asking_hz)
+        elif kind == "VFR_HUD":
+            v = decode.decode_airspeed(msg)
+            if v is not None:
+                self.airspeed = (v, now)
+        elif kind == "GLOBAL_POSITION_INT":
+            self.vel_ned = (decode.decode_velocity_ned(msg), now)
+        elif kind == "SYSTEM_TIME":
+            if int(msg.time_unix_usec) > 0:
+                self.unix_minus_boot_us = int(msg.time_unix_usec) - int(msg.time_boot_ms) * 1000
+
+    def _maybe_lock_autopilot(self, msg, src: tuple[int, int], addr: object, now: float) -> None:
+        if self.autopilot is not None:
+            if (src == self.autopilot and self.link.datagram and addr != self.autopilot_addr
+                    and now - self.autopilot_last_seen > self.opts.link_timeout_s):
+                self.autopilot_addr = addr  # the autopilot came back from a new address
+                self.link.lock_peer(addr)
+                event(self.log, logging.WARNING, "autopilot_address_changed", address=addr)
+            return
+        if int(msg.autopilot) == mavlink.MAV_AUTOPILOT_INVALID or int(msg.type) in _NON_AUTOPILOT_TYPES:
+            return
+        if src[1] == COMP_ID_ONBOARD_COMPUTER:
+            return
+        if self.opts.autopilot_sysid and src[0] != self.opts.autopilot_sysid:
+            return
+        if self.opts.autopilot_compid and src[1] != self.opts.autopilot_compid:
+            return
+        self.autopilot = src
+        self.autopilot_addr = addr
+        self.autopilot_last_seen = now
+        self.link.lock_peer(addr)
+        self.mav.srcSystem = src[0]
+        event(self.log, logging.INFO, "autopilot_found", sysid=src[0], compid=src[1],
+              mav_type=int(msg.type), address=addr)
+        self.request_streams()
+
+    def request_streams(self) -> None:
+        self.streams.request(self.imu_name, self.opts.imu_rate_hz, step_down=True)
+        if self.opts.aiding_rate_hz > 0:
+            self.streams.request("VFR_HUD", self.opts.aiding_rate_hz, step_down=True)
+            self.streams.request("GLOBAL_POSITION_INT", self.opts.aiding_rate_hz, step_down=True)
+        self._rate_low_windows = 0
+
+    def on_imu(self, msg, now: float) -> None:
+        c = self.count
+        c["imu_received"] += 1
+        r = decode.decode_imu(msg, self.profile)
+        if r is None:
+            return
+        verdict = self.clock.classify(r.time_us)
+        if verdict in (ClockVerdict.DUPLICATE, ClockVerdict.OUT_OF_ORDER):
+            return
+        if verdict == ClockVerdict.REBOOT:
+            event(self.log, logging.WARNING, "reboot", detail="IMU timestamps jumped back: estimator re-initialised",
+                  jump_s=self.clock.last_gap_s)
+            self.unix_minus_boot_us = None
+            self.request_streams()  # a rebooted autopilot forgets the rates it was asked for
+        elif verdict == ClockVerdict.GAP:
+            event(self.log, logging.WARNING, "gap", detail="no IMU sample for longer than max_gap_s: "
+                  "estimator re-initialised", gap_s=self.clock.last_gap_s, max_gap_s=self.params.max_gap_s)
+        if not r.gyro_valid:
+            c["incomplete_samples"] += 1
+            return
+        gyro, accel = r.gyro_rad_s, r.accel_m_s2
+        if not all(math.isfinite(v) for v in (*gyro, *accel)):
+            c["nonfinite_samples"] += 1
+            return
+        if (math.sqrt(gyro[0] ** 2 + gyro[1] ** 2 + gyro[2] ** 2) > PLAUSIBLE_GYRO_RAD_S
+                or math.sqrt(accel[0] ** 2 + accel[1] ** 2 + accel[2] ** 2) > PLAUSIBLE_ACCEL_M_S2):
+            c["implausible_samples"] += 1
+            return
+        if r.gyro_clipped:
+            c["gyro_clipped"] += 1
+        if r.accel_clipped or not r.accel_valid:
+            c["accel_clipped" if r.accel_clipped else "accel_missing"] += 1
+            accel = (0.0, 0.0, 0.0)  # no usable direction: a gyro-only step (min_accel_norm_m_s2)
+        t_s = self.clock.seconds(r.time_us)
+        airspeed = self.airspeed[0] if self.airspeed and now - self.airspeed[1] < AIDING_MAX_AGE_S else None
+        vel = self.vel_ned[0] if self.vel_ned and now - self.vel_ned[1] < AIDING_MAX_AGE_S else None
+        att = self.filter.update_sample(ImuSample(t_s, gyro, accel, airspeed_m_s=airspeed, vel_ned_m_s=vel))
+        st = att.diagnostics.status
+        if st & Status.RESET:
+            c["estimator_resets"] += 1
+        if st & (Status.SKIPPED_BAD_INPUT | Status.SKIPPED_TIME):
+            c["estimator_skipped"] += 1
+        if not st & Status.INITIALISED:
+            return
+        c["imu_used"] += 1
+        self.last_att = att
+        self.last_att_boot_ms = self._boot_ms(r.time_us, t_s)
+        period = 1.0 / self.opts.attitude_rate_hz if self.opts.attitude_rate_hz else 0.0
+        if t_s - self.last_out_t_s >= period * 0.999 or t_s < self.last_out_t_s or st & Status.RESET:
+            self.send_attitude(att, self.last_att_boot_ms)
+            self.last_out_t_s = t_s
+
+    def _boot_ms(self, time_us: int, t_s: float) -> int:
+        """The autopilot's boot time of a sample, in ms, for the outgoing messages."""
+        if not self.clock.counts.unix_time:
+            return (time_us + 500) // 1000
+        if self.unix_minus_boot_us is not None:
+            return max((time_us - self.unix_minus_boot_us + 500) // 1000, 0)
+        self.count["unstamped_attitude"] += 1  # Unix-time IMU and no SYSTEM_TIME yet: time since first sample
+        return int(t_s * 1000.0)
+
+    # ------------------------------------------------------------------ output
+    def send_attitude(self, att, boot_ms: int) -> None:
+        if not all(abs(v) < _FLOAT32_MAX for v in att.rates_rad_s):
+            self.count["not_sent_nonfinite"] += 1
+            return
+        a = encode.encode_attitude(self.mav, att, boot_ms)
+        q = encode.encode_attitude_quaternion(self.mav, att, boot_ms)
+        if a is None or q is None:
+            self.count["not_sent_nonfinite"] += 1
+            return
+        self.link.send(a)
+        self.link.send(q)
+        self.count["attitude_sent"] += 1
+
+    def periodic(self, now: float) -> None:
+        o = self.opts
+        if now >= self._next_heartbeat:
+            self._next_heartbeat = now + 1.0
+            if self.autopilot is not None or self.link.peer is not None or not self.link.datagram:
+                self.link.send(encode.encode_heartbeat(self.mav, active=self.last_att is not None))
+                self.count["heartbeats_sent"] += 1
+        if self.autopilot is not None:
+            due = self.streams.due(now)
+            if due is not None:
+                mid, rate = due
+                self.link.send(encode.encode_set_message_interval(self.mav, *self.autopilot, mid, rate))
+            if not self.autopilot_lost and now - self.autopilot_last_seen > o.link_timeout_s:
+                self.autopilot_lost = True
+                event(self.log, logging.WARNING, "autopilot_lost", silent_s=now - self.autopilot_last_seen)
+        if now >= self._next_rate_check:
+            self._check_rate(now)
+        if o.diagnostics_rate_hz and now >= self._next_diag:
+            self._next_diag = now + 1.0 / o.diagnostics_rate_hz
+            if self.last_att is not None and not self.autopilot_lost:
+                for buf in encode.encode_named_floats(self.mav, encode.diagnostic_values(self.last_att),
+                                                      self.last_att_boot_ms):
+                    self.link.send(buf)
+        if now >= self._next_status:
+            self._next_status = now + o.status_interval_s
+            self.status_line(now)
+
+    def _check_rate(self, now: float) -> None:
+        """Measure the IMU rate actually received; ask again when it stays far below the accepted rate
+        (an autopilot that rebooted, or a request lost on the way)."""
+        t_prev, n_prev = self._rate_window
+        n = self.count["imu_received"]
+        self.imu_rate_hz = (n - n_prev) / max(now - t_prev, 1e-9)
+        self._rate_window = (now, n)
+        self._next_rate_check = now + 1.0
+        st = self.streams.streams.get(getattr(mavlink, f"MAVLINK_MSG_ID_{self.imu_name}"))
+        if st is None or not self.streams.idle or self.autopilot_lost:
+            return
+        target = st.accepted_hz or st.asking_hz
+        if self.imu_rate_hz < 0.5 * target:
+            self._rate_low_windows += 1
+            if self._rate_low_windows >= 3:
+                event(self.log, logging.WARNING, "stream_rate_low", message=self.imu_name,
+                      received_hz=self.imu_rate_hz, accepted_hz=st.accepted_hz, action="requesting again")
+                self.request_streams()
+        else:
+            self._rate_low_windows = 0
+
+    # ------------------------------------------------------------------ reporting
+    def stats(self) -> dict:
+        cc = self.clock.counts
+        mean_dt, jitter = self.clock.take_jitter()
+        imu_stream = self.streams.streams.get(getattr(mavlink, f"MAVLINK_MSG_ID_{self.imu_name}"))
+        sig = signing_counts(self.mav)
+        rejected = self.count["rejected_signature"]
+        out = {
+            "uptime_s": self.now() - self._t0,
+            "autopilot": list(self.autopilot) if self.autopilot else None,
+            "autopilot_address": list(self.autopilot_addr) if isinstance(self.autopilot_addr, tuple) else None,
+            "imu_message": self.imu_name,
+            "imu_rate_received_hz": self.imu_rate_hz,
+            "imu_rate_accepted_hz": imu_stream.accepted_hz if imu_stream else None,
+            "imu_rates_denied_hz": imu_stream.denied if imu_stream else [],
+            "stream_requests_sent": self.streams.requests_sent,
+            "timestamps": {"unix_time": cc.unix_time, "accepted": cc.accepted, "duplicates": cc.duplicates,
+                           "out_of_order": cc.out_of_order, "lost": cc.lost, "reboots": cc.reboots,
+                           "gaps": cc.gaps, "nominal_period_s": cc.nominal_period_s,
+                           "mean_dt_s": mean_dt, "jitter_s": jitter},
+            "signing": {**sig, "rejected": rejected, "unsigned_rejected": max(rejected - sig["bad_signature"], 0)},
+            "counts": dict(self.count),
+        }
+        if self.last_att is not None:
+            a = self.last_att
+            out["attitude"] = {"t_s": a.t_s, "roll_rad": a.roll_rad, "pitch_rad": a.pitch_rad, "yaw_rad": a.yaw_rad,
+                               "status": Status.describe(a.diagnostics.status)}
+        return out
+
+    def write_stats(self) -> None:
+        if not self.opts.stats_file:
+            return
+        path = Path(self.opts.stats_file)
+        tmp = path.with_name(path.name + ".tmp")
+        try:
+            tmp.write_text(json.dumps(_clean(self.stats()), default=_json_default, allow_nan=False))
+            os.replace(tmp, path)
+        except (OSError, ValueError) as exc:
+            event(self.log, logging.WARNING, "stats_file_not_written", path=str(path), error=str(exc))
+
+    def summary_fields(self) -> dict:
+        c = self.count
+        cc = self.clock.counts
+        return {"imu_used": c["imu_used"], "attitude_sent": c["attitude_sent"], "duplicates": cc.duplicates,
+                "out_of_order": cc.out_of_order, "lost": cc.lost, "reboots": cc.reboots, "gaps": cc.gaps,
+                "bad_crc": c["bad_crc"], "garbage": c["garbage_bytes"] + c["bad_frames"] + c["truncated_frames"],
+                "rejected_signature": c["rejected_signature"],
+                "foreign": c["foreign_imu"] + c["foreign_messages"], "internal_errors": c["internal_errors"]}
+
+    def status_line(self, now: float) -> None:
+        t_prev, c_prev = self._status_prev
+        dt = max(now - t_prev, 1e-9)
+        c = self.count
+        self._status_prev = (now, Counter(c))
+        fields = {"imu_hz": (c["imu_received"] - c_prev["imu_received"]) / dt,
+                  "att_hz": (c["attitude_sent"] - c_prev["attitude_sent"]) / dt}
+        fields.update(self.summary_fields())
+        if self.last_att is not None:
+            fields["roll_deg"] = math.degrees(self.last_att.roll_rad)
+            fields["pitch_deg"] = math.degrees(self.last_att.pitch_rad)
+        if self.autopilot is None:
+            fields["waiting"] = "for the autopilot's heartbeat"
+        event(self.log, logging.INFO, "status", **fields)
+        self.write_stats()
+
+
+def _clean(value: object) -> object:
+    """NaN and infinities -> None, recursively (JSON has no NaN)."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    return value
+
+
+def _json_default(value: object) -> object:
+    if isinstance(value, float):
+        return None
+    if hasattr(value, "__dataclass_fields__"):
+        return asdict(value)
+    return str(value)

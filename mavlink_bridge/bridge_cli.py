@@ -1,0 +1,127 @@
+"""Run gyrovert beside an autopilot: read its IMU over MAVLink, send the attitude back.
+
+    gyrovert bridge --connect udpin:0.0.0.0:14550
+
+waits for the autopilot's heartbeat, asks for the IMU stream (RAW_IMU for ArduPilot, HIGHRES_IMU
+for PX4; stepping the rate down while the autopilot denies it), and sends ATTITUDE and
+ATTITUDE_QUATERNION from component 191 (onboard computer), stamped with the autopilot's boot time,
+plus NAMED_VALUE_FLOAT diagnostics (gv_accw, gv_tilterr, gv_bias_x/y/z, gv_sigma, gv_status,
+gv_resets). A status line every few seconds; stop with Ctrl-C or SIGTERM.
+
+--config FILE takes a TOML file with the same keys as the options (connect = "udpin:...",
+imu_rate_hz = 100, ...) and the filter parameters in a [filter] table; options on the command line
+override the file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import inspect
+import sys
+import tomllib
+
+from .filter_options import add_filter_arguments, params_from_args
+
+HELP = "live: read the autopilot's IMU over MAVLink, send ATTITUDE back"
+
+
+def _option_docs() -> dict[str, str]:
+    from .bridge_options import BridgeOptions
+
+    source = inspect.getsource(BridgeOptions)
+    docs = {}
+    for f in dataclasses.fields(BridgeOptions):
+        start = source.find(f"    {f.name}:")
+        quote = source.find('"""', start)
+        end = source.find('"""', quote + 3)
+        docs[f.name] = " ".join(source[quote + 3:end].split())
+    return docs
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    from .bridge_options import BridgeOptions
+
+    docs = _option_docs()
+    for f in dataclasses.fields(BridgeOptions):
+        flag = "--" + f.name.replace("_", "-")
+        kwargs: dict = {"dest": f"bridge_{f.name}", "default": None, "help": docs[f.name].replace("%", "%%")}
+        if f.type in ("bool", bool):
+            kwargs["action"] = argparse.BooleanOptionalAction
+        else:
+            kwargs["type"] = {"int": int, "float": float, "str": str}.get(str(f.type), str)
+            kwargs["metavar"] = "URL" if f.name == "connect" else "X"
+        p.add_argument(flag, **kwargs)
+    add_filter_arguments(p)
+
+
+def options_from_args(args: argparse.Namespace):
+    """BridgeOptions from ``--config`` (top-level keys) and the options; ValueError says what is wrong."""
+    from .bridge_options import BridgeOptions
+
+    names = {f.name: f for f in dataclasses.fields(BridgeOptions)}
+    given: dict = {}
+    if getattr(args, "config", None):
+        try:
+            with open(args.config, "rb") as fh:
+                doc = tomllib.load(fh)
+        except OSError as exc:
+            raise ValueError(f"cannot read config file {args.config}: {exc.strerror}") from exc
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"config file {args.config} is not valid TOML: {exc}") from exc
+        for key, value in doc.items():
+            if key == "filter":
+                continue
+            name = key.replace("-", "_")
+            if name not in names:
+                raise ValueError(f"config file {args.config}: unknown key {key!r}; expected [filter] or one of "
+                                 f"{', '.join(names)}")
+            given[name] = value
+    for name in names:
+        value = getattr(args, f"bridge_{name}")
+        if value is not None:
+            given[name] = value
+    if "connect" not in given:
+        raise ValueError("--connect URL is required (or connect = \"...\" in the config file), "
+                         "e.g. --connect udpin:0.0.0.0:14550")
+    for name, value in given.items():  # TOML ints where floats are expected are fine; the rest must match
+        kind = str(names[name].type)
+        if kind == "float" and isinstance(value, int) and not isinstance(value, bool):
+            given[name] = float(value)
+        expected = {"float": float, "int": int, "str": str, "bool": bool}[kind]
+        if not isinstance(given[name], expected) or (expected is int and isinstance(given[name], bool)):
+            raise ValueError(f"{name} must be a {kind}, got {value!r}")
+    return BridgeOptions(**given)
+
+
+def run(args: argparse.Namespace) -> int:
+    import signal
+
+    from . import logfmt
+    from .bridge import Bridge
+    from .connection import LinkError
+    from .signing import SigningPolicy, load_key_file
+
+    try:
+        opts = options_from_args(args)
+        params = params_from_args(args)
+        key = load_key_file(opts.signing_key_file) if opts.signing_key_file else None
+        policy = SigningPolicy(key=key, require=opts.require_signing)
+    except ValueError as exc:
+        print(f"gyrovert bridge: {exc}", file=sys.stderr)
+        return 2
+    log = logfmt.configure("gyrovert.bridge", opts.log_format)
+    try:
+        bridge = Bridge(opts, params, policy, log)
+    except LinkError as exc:
+        print(f"gyrovert bridge: {exc}", file=sys.stderr)
+        return 2
+
+    stop = {"signal": None}
+
+    def on_signal(signum, _frame):
+        stop["signal"] = signum
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    return bridge.run(lambda: stop["signal"] is not None)

@@ -1,0 +1,138 @@
+"""MAVLink IMU and aiding messages -> the estimator's SI sample (the unit conversion happens here only).
+
+Units on the wire (MAVLink common.xml, and what the autopilots actually send):
+
+* ``SCALED_IMU``, ``SCALED_IMU2``, ``SCALED_IMU3``: int16 milli-g, milli-rad/s, milli-gauss (by the spec).
+* ``RAW_IMU``: the spec calls it "raw" (sensor counts); ArduPilot fills it with the same milli-units
+  as ``SCALED_IMU``. A :class:`UnitProfile` says which, so another autopilot's counts can be scaled.
+* ``HIGHRES_IMU`` (PX4): float m/s^2, rad/s, gauss, with a ``fields_updated`` bitmask.
+
+All of them are body FRD, and the accelerometer reports specific force (level at rest: z = -1 g),
+so no axis change is needed. An int16 field at the end of its range (-32768 or 32767) means the
+value was clipped; a clipped accelerometer has no usable direction, so that sample is fed to the
+estimator as gyro-only (an accelerometer of zero norm, see ``FilterParams.min_accel_norm_m_s2``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from estimator import STANDARD_GRAVITY_M_S2
+
+__all__ = ["UnitProfile", "PROFILES", "ImuReading", "IMU_MESSAGES", "decode_imu", "decode_airspeed",
+           "decode_velocity_ned", "imu_instance"]
+
+INT16_MIN, INT16_MAX = -32768, 32767
+MILLI_G_M_S2 = STANDARD_GRAVITY_M_S2 / 1000.0
+
+IMU_MESSAGES = ("HIGHRES_IMU", "RAW_IMU", "SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3")
+"""The IMU messages gyrovert reads."""
+
+# HIGHRES_IMU.fields_updated bits (HIGHRES_IMU_UPDATED_FLAGS)
+_HR_ACCEL = 0b000000111
+_HR_GYRO = 0b000111000
+_HR_MAG = 0b111000000
+
+
+@dataclass(frozen=True)
+class UnitProfile:
+    """How one autopilot fills the IMU messages: the SI value of one unit of ``RAW_IMU``'s fields,
+    and which message it streams by default."""
+
+    name: str
+    raw_accel_m_s2_per_lsb: float
+    """``RAW_IMU.xacc`` unit in m/s^2 (ArduPilot: 1 milli-g)."""
+    raw_gyro_rad_s_per_lsb: float
+    """``RAW_IMU.xgyro`` unit in rad/s (ArduPilot: 1 milli-rad/s)."""
+    raw_mag_gauss_per_lsb: float
+    """``RAW_IMU.xmag`` unit in gauss (ArduPilot: 1 milli-gauss)."""
+    imu_message: str
+    """The message requested from this autopilot."""
+
+    def __post_init__(self) -> None:
+        for name in ("raw_accel_m_s2_per_lsb", "raw_gyro_rad_s_per_lsb", "raw_mag_gauss_per_lsb"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite scale > 0, got {v!r}")
+        if self.imu_message not in IMU_MESSAGES:
+            raise ValueError(f"imu_message must be one of {', '.join(IMU_MESSAGES)}, got {self.imu_message!r}")
+
+
+PROFILES: dict[str, UnitProfile] = {
+    "ardupilot": UnitProfile("ardupilot", MILLI_G_M_S2, 1e-3, 1e-3, "RAW_IMU"),
+    "px4": UnitProfile("px4", MILLI_G_M_S2, 1e-3, 1e-3, "HIGHRES_IMU"),
+}
+
+
+@dataclass(frozen=True, slots=True)
+class ImuReading:
+    """One decoded IMU message, SI, body FRD; ``time_us`` as sent (boot or Unix time, see timebase)."""
+
+    time_us: int
+    gyro_rad_s: tuple[float, float, float]
+    accel_m_s2: tuple[float, float, float]
+    accel_clipped: bool
+    gyro_clipped: bool
+    accel_valid: bool = True
+    gyro_valid: bool = True
+
+
+def imu_instance(msg) -> int:
+    """Which IMU a message describes: ``SCALED_IMU2`` is IMU 1, ``SCALED_IMU3`` IMU 2, ``RAW_IMU`` and
+    ``HIGHRES_IMU`` carry an ``id`` (0 when the extension field is absent)."""
+    kind = msg.get_type()
+    if kind == "SCALED_IMU2":
+        return 1
+    if kind == "SCALED_IMU3":
+        return 2
+    if kind == "SCALED_IMU":
+        return 0
+    return int(getattr(msg, "id", 0) or 0)
+
+
+def _clipped(*values: int) -> bool:
+    return any(v <= INT16_MIN or v >= INT16_MAX for v in values)
+
+
+def decode_imu(msg, profile: UnitProfile) -> ImuReading | None:
+    """An :class:`ImuReading` from one of :data:`IMU_MESSAGES`, or None for anything else."""
+    kind = msg.get_type()
+    if kind == "HIGHRES_IMU":
+        flags = int(msg.fields_updated)
+        if flags == 0:  # senders that never fill the mask: take every field
+            flags = _HR_ACCEL | _HR_GYRO | _HR_MAG
+        return ImuReading(
+            time_us=int(msg.time_usec),
+            gyro_rad_s=(float(msg.xgyro), float(msg.ygyro), float(msg.zgyro)),
+            accel_m_s2=(float(msg.xacc), float(msg.yacc), float(msg.zacc)),
+            accel_clipped=False, gyro_clipped=False,
+            accel_valid=(flags & _HR_ACCEL) == _HR_ACCEL,
+            gyro_valid=(flags & _HR_GYRO) == _HR_GYRO)
+    if kind == "RAW_IMU":
+        sa, sg = profile.raw_accel_m_s2_per_lsb, profile.raw_gyro_rad_s_per_lsb
+        time_us = int(msg.time_usec)
+    elif kind in ("SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3"):
+        sa, sg = MILLI_G_M_S2, 1e-3
+        time_us = int(msg.time_boot_ms) * 1000
+    else:
+        return None
+    ax, ay, az = int(msg.xacc), int(msg.yacc), int(msg.zacc)
+    gx, gy, gz = int(msg.xgyro), int(msg.ygyro), int(msg.zgyro)
+    return ImuReading(
+        time_us=time_us,
+        gyro_rad_s=(gx * sg, gy * sg, gz * sg),
+        accel_m_s2=(ax * sa, ay * sa, az * sa),
+        accel_clipped=_clipped(ax, ay, az),
+        gyro_clipped=_clipped(gx, gy, gz))
+
+
+def decode_airspeed(msg) -> float | None:
+    """True airspeed in m/s from ``VFR_HUD`` (float m/s), None when not finite or negative."""
+    v = float(msg.airspeed)
+    return v if math.isfinite(v) and v >= 0.0 else None
+
+
+def decode_velocity_ned(msg) -> tuple[float, float, float]:
+    """NED ground velocity in m/s from ``GLOBAL_POSITION_INT`` (int16 cm/s)."""
+    return (int(msg.vx) * 0.01, int(msg.vy) * 0.01, int(msg.vz) * 0.01)

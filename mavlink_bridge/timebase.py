@@ -1,0 +1,122 @@
+"""Sensor timestamps -> estimator time, with the link's defects counted: jitter, duplicates,
+out-of-order and lost samples, gaps and reboots.
+
+The estimator's step comes from the autopilot's ``time_usec``, never from the arrival time: packets
+are delayed and bunched by the link, the sensor clock is not. MAVLink says ``time_usec`` is either
+time since boot or Unix time, "to be told apart by magnitude": anything above
+:data:`UNIX_THRESHOLD_US` (about 31 years) is Unix time.
+
+What happens to each sample:
+
+* same timestamp as the previous one: a duplicate, dropped;
+* older than the previous one by at most ``max_gap_s``: out of order, dropped (the estimator
+  cannot go back);
+* older by more than ``max_gap_s``: the autopilot rebooted (its boot clock restarted): accepted,
+  and the estimator re-initialises its tilt from the accelerometer;
+* newer by more than ``max_gap_s`` (``FilterParams.max_gap_s``, default 0.5 s): a gap too long to
+  integrate (a link outage): accepted, and the estimator re-initialises;
+* otherwise accepted; a step longer than 1.5 nominal periods counts the samples missing in it as lost.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+__all__ = ["UNIX_THRESHOLD_US", "SampleClock", "ClockVerdict", "ClockCounts"]
+
+UNIX_THRESHOLD_US = 1_000_000_000_000_000
+"""``time_usec`` above this (1e15 us, 31.7 years) is Unix time, below it time since boot."""
+
+
+class ClockVerdict:
+    ACCEPT = "accept"
+    DUPLICATE = "duplicate"
+    OUT_OF_ORDER = "out_of_order"
+    REBOOT = "reboot"
+    GAP = "gap"
+
+
+@dataclass
+class ClockCounts:
+    accepted: int = 0
+    duplicates: int = 0
+    out_of_order: int = 0
+    lost: int = 0
+    reboots: int = 0
+    gaps: int = 0
+    unix_time: bool = False
+    nominal_period_s: float = math.nan
+    dt_samples: list[float] = field(default_factory=list)
+    """Accepted steps since the last :meth:`SampleClock.take_jitter` (for the status line)."""
+
+
+class SampleClock:
+    """Turns ``time_us`` into estimator seconds and classifies each sample (see the module docstring)."""
+
+    def __init__(self, max_gap_s: float) -> None:
+        if not (math.isfinite(max_gap_s) and max_gap_s > 0):
+            raise ValueError(f"max_gap_s must be a finite time > 0 in seconds, got {max_gap_s!r}")
+        self.max_gap_us = int(max_gap_s * 1e6)
+        self.counts = ClockCounts()
+        self._last_us: int | None = None
+        self._base_us = 0
+        self._period_us = math.nan
+        self.last_gap_s = 0.0
+
+    def classify(self, time_us: int) -> str:
+        """One of :class:`ClockVerdict`; updates the counters and the clock when the sample is accepted."""
+        c = self.counts
+        last = self._last_us
+        if last is None:
+            c.unix_time = time_us > UNIX_THRESHOLD_US
+            self._base_us = time_us if c.unix_time else 0
+            self._last_us = time_us
+            c.accepted += 1
+            return ClockVerdict.ACCEPT
+        dt = time_us - last
+        if dt == 0:
+            c.duplicates += 1
+            return ClockVerdict.DUPLICATE
+        if dt < 0:
+            if -dt <= self.max_gap_us:
+                c.out_of_order += 1
+                return ClockVerdict.OUT_OF_ORDER
+            c.reboots += 1
+            c.accepted += 1
+            self.last_gap_s = dt * 1e-6
+            c.unix_time = time_us > UNIX_THRESHOLD_US
+            self._base_us = time_us if c.unix_time else 0
+            self._last_us = time_us
+            return ClockVerdict.REBOOT
+        c.accepted += 1
+        self._last_us = time_us
+        if dt > self.max_gap_us:
+            c.gaps += 1
+            self.last_gap_s = dt * 1e-6
+            return ClockVerdict.GAP
+        # nominal period: a slow running minimum-biased average (robust to the occasional lost sample)
+        if not math.isfinite(self._period_us) or dt < self._period_us:
+            self._period_us = float(dt) if not math.isfinite(self._period_us) else 0.5 * (self._period_us + dt)
+        else:
+            self._period_us += 0.01 * (min(dt, 1.2 * self._period_us) - self._period_us)
+        c.nominal_period_s = self._period_us * 1e-6
+        if dt > 1.5 * self._period_us:
+            c.lost += max(int(round(dt / self._period_us)) - 1, 0)
+        if len(c.dt_samples) < 100_000:
+            c.dt_samples.append(dt * 1e-6)
+        return ClockVerdict.ACCEPT
+
+    def seconds(self, time_us: int) -> float:
+        """Estimator time in s for an accepted ``time_us`` (boot time as is; Unix time from the first sample)."""
+        return (time_us - self._base_us) * 1e-6
+
+    def take_jitter(self) -> tuple[float, float]:
+        """(mean step, standard deviation of the step) in s since the last call; NaN when empty."""
+        d = self.counts.dt_samples
+        self.counts.dt_samples = []
+        if len(d) < 2:
+            return math.nan, math.nan
+        mean = sum(d) / len(d)
+        var = sum((x - mean) ** 2 for x in d) / (len(d) - 1)
+        return mean, math.sqrt(var)

@@ -1,0 +1,174 @@
+"""Fly a virtual flight controller over MAVLink and score the attitude that comes back.
+
+    gyrovert vfc --mavlink udpout:127.0.0.1:14551            # to a running `gyrovert bridge`
+    gyrovert vfc --run-bridge --synthetic turns --speedup 4  # starts the bridge too (make demo)
+
+The flight is a built-in synthetic manoeuvre (--synthetic turns|wobble, exact truth, seeded noise)
+or the CSV contract (--imu imu.csv --truth truth.csv, as `gyrovert sim` writes them). The virtual
+autopilot behaves like ArduPilot (RAW_IMU in milli-units; SET_MESSAGE_INTERVAL denied above
+0.8 x --loop-rate-hz) or PX4 (HIGHRES_IMU). Faults for testing: --loss, --duplicate, --reorder,
+--garbage, --bad-crc (probabilities inside --fault-window), --reboot-at, --outage.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from pathlib import Path
+
+from .filter_options import add_filter_arguments, params_from_args
+
+HELP = "virtual flight controller: stream a flight over MAVLink, score gyrovert's ATTITUDE"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    src = p.add_argument_group("flight")
+    src.add_argument("--synthetic", choices=("turns", "wobble"), default=None,
+                     help="built-in flight: 'turns' (a plane's S-turns and a steady turn) or 'wobble' "
+                          "(a hovering multirotor rocking); the default when --imu is not given is turns")
+    src.add_argument("--duration-s", type=float, default=40.0, help="synthetic flight length, s (default 40)")
+    src.add_argument("--rate-hz", type=float, default=200.0, help="synthetic IMU sample rate, Hz (default 200)")
+    src.add_argument("--seed", type=int, default=0, help="noise and fault random seed (default 0)")
+    src.add_argument("--imu", type=Path, help="IMU CSV (the CSV contract) to play instead")
+    src.add_argument("--truth", type=Path, help="truth attitude CSV t,qw,qx,qy,qz for --imu")
+    fc = p.add_argument_group("virtual flight controller")
+    fc.add_argument("--mavlink", metavar="URL", help="where to stream, e.g. udpout:127.0.0.1:14551")
+    fc.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot")
+    fc.add_argument("--speedup", type=float, default=1.0, help="play the flight this many times faster")
+    fc.add_argument("--loop-rate-hz", type=float, default=400.0,
+                    help="scheduler loop rate; ArduPilot denies stream rates above 0.8 x this (default 400)")
+    fc.add_argument("--unix-time", action="store_true", help="stamp the IMU with Unix time instead of boot time")
+    fc.add_argument("--forward", metavar="URL", help="also send everything (ours and gyrovert's) here, as an "
+                                                     "autopilot routes a companion's messages to a ground station")
+    fc.add_argument("--signing-key-file", type=Path, help="sign outgoing messages with this key / passphrase")
+    fc.add_argument("--require-signing", action="store_true", help="ignore unsigned input")
+    fl = p.add_argument_group("faults (flight time)")
+    for name in ("loss", "duplicate", "reorder", "garbage", "bad_crc"):
+        fl.add_argument(f"--{name.replace('_', '-')}", type=float, default=0.0, metavar="P",
+                        help=f"probability per datagram of {name.replace('_', ' ')}")
+    fl.add_argument("--fault-window", type=float, nargs=2, metavar=("START", "END"), default=(0.0, math.inf))
+    fl.add_argument("--reboot-at", type=float, metavar="T", help="autopilot reboot at flight time T")
+    fl.add_argument("--outage", type=float, nargs=2, metavar=("START", "END"), help="link outage")
+    out = p.add_argument_group("output")
+    out.add_argument("--run-bridge", action="store_true",
+                     help="start `gyrovert bridge` on a free 127.0.0.1 port for this flight and stop it after")
+    out.add_argument("--bridge-arg", action="append", default=[], metavar="ARG",
+                     help="extra argument for the started bridge (repeatable), e.g. --bridge-arg=--imu-rate-hz=100")
+    out.add_argument("--score-after", type=float, default=None, metavar="T", help="score only after flight time T")
+    out.add_argument("--report-json", type=Path, help="write the score and counts as JSON")
+    out.add_argument("--attitude-log", type=Path, help="write every matched ATTITUDE_QUATERNION as CSV")
+    out.add_argument("--quiet", action="store_true")
+    add_filter_arguments(p)
+
+
+def _free_udp_port() -> int:
+    import socket
+
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _filter_flags(args: argparse.Namespace) -> list[str]:
+    from estimator import FilterParams
+
+    flags = ["--config", str(args.config)] if args.config else []
+    for f in dataclasses.fields(FilterParams):
+        v = getattr(args, f"param_{f.name}")
+        if v is not None:
+            flags += [f"--{f.name.replace('_', '-')}", *(str(x) for x in (v if isinstance(v, list) else [v]))]
+    return flags
+
+
+def run(args: argparse.Namespace) -> int:
+    import os
+    import signal
+    import subprocess
+    import tempfile
+
+    import numpy as np
+
+    from sim.virtual_fc import Faults, VirtualFlightController, format_score, score, source_from_csv, synthetic_source
+
+    from .signing import SigningPolicy, load_key_file
+
+    say = (lambda text: None) if args.quiet else (lambda text: print(f"vfc: {text}", file=sys.stderr))
+    try:
+        params = params_from_args(args)
+        if args.imu:
+            if not args.truth:
+                raise ValueError("--imu needs --truth (the true attitude to score against)")
+            source = source_from_csv(args.imu, args.truth)
+        else:
+            source = synthetic_source(args.synthetic or "turns", args.duration_s, args.rate_hz, seed=args.seed)
+        faults = Faults(loss=args.loss, duplicate=args.duplicate, reorder=args.reorder, garbage=args.garbage,
+                        bad_crc=args.bad_crc, window_s=tuple(args.fault_window), reboot_at_s=args.reboot_at,
+                        outage_s=tuple(args.outage) if args.outage else None)
+        key = load_key_file(args.signing_key_file) if args.signing_key_file else None
+        policy = SigningPolicy(key=key, require=args.require_signing)
+        if not args.mavlink and not args.run_bridge:
+            raise ValueError("give --mavlink URL (a bridge listening there) or --run-bridge")
+    except (ValueError, OSError) as exc:
+        print(f"gyrovert vfc: {exc}", file=sys.stderr)
+        return 2
+
+    bridge = None
+    url = args.mavlink
+    stats_path = None
+    if args.run_bridge:
+        port = _free_udp_port()
+        url = f"udpout:127.0.0.1:{port}"
+        stats_path = Path(tempfile.mkdtemp(prefix="gyrovert-vfc-")) / "bridge-stats.json"
+        cmd = [sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect", f"udpin:127.0.0.1:{port}",
+               "--autopilot", args.autopilot, "--stats-file", str(stats_path), "--status-interval-s", "5",
+               *_filter_flags(args), *args.bridge_arg]
+        if args.signing_key_file:
+            cmd += ["--signing-key-file", str(args.signing_key_file)]
+        say(f"starting the bridge: gyrovert bridge --connect udpin:127.0.0.1:{port} ...")
+        bridge = subprocess.Popen(cmd, stderr=None if not args.quiet else subprocess.DEVNULL,
+                                  env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        import time
+
+        time.sleep(0.8)  # let it bind its port (the flight starts with 1 Hz streams anyway)
+    say(f"flying {source.name}: {len(source)} samples, {source.t_s[-1] - source.t_s[0]:.1f} s at "
+        f"{source.rate_hz:.0f} Hz, {args.autopilot}, speedup {args.speedup:g}, to {url}")
+    try:
+        fc = VirtualFlightController(source, url, autopilot=args.autopilot, speedup=args.speedup,
+                                     loop_rate_hz=args.loop_rate_hz, faults=faults, signing=policy,
+                                     unix_time=args.unix_time, forward_url=args.forward, seed=args.seed, log=say)
+        report = fc.run()
+    finally:
+        if bridge is not None:
+            bridge.send_signal(signal.SIGINT)
+            try:
+                bridge.wait(10)
+            except subprocess.TimeoutExpired:
+                bridge.kill()
+    sc = score(report, source, params, after_s=args.score_after)
+    sc["requests"] = report.requests
+    sc["counts"] = report.counts
+    sc["sources_seen"] = report.sources_seen
+    if stats_path is not None and stats_path.exists():
+        sc["bridge"] = json.loads(stats_path.read_text())
+    if args.report_json:
+        args.report_json.write_text(json.dumps(sc, default=lambda v: None))
+    if args.attitude_log:
+        from estimator import metrics
+
+        err = np.degrees(metrics.inclination_error_rad(report.att_q, source.q_true[report.att_idx]))
+        data = np.column_stack([source.t_s[report.att_idx], report.att_q, err, report.att_latency_s * 1e3])
+        np.savetxt(args.attitude_log, data, delimiter=",", fmt="%.9g",
+                   header="t,qw,qx,qy,qz,inclination_error_deg,latency_ms", comments="")
+    asked = ", ".join(f"{n} {r:g} Hz {res}" for n, r, res in report.requests) or "none"
+    print(f"stream requests: {asked}; IMU sent {sc['imu_sent']} at {report.imu_rate_hz:g} Hz")
+    print(format_score(sc, f"Inclination error against the truth, {source.name} "
+                           f"({sc['attitude_received']} ATTITUDE_QUATERNION from component 191):"))
+    if "bridge" in sc:
+        b = sc["bridge"]
+        print(f"bridge: IMU {b['imu_message']} accepted at {b['imu_rate_accepted_hz']} Hz "
+              f"(denied {b['imu_rates_denied_hz'] or 'none'}), timestamps {b['timestamps']['accepted']} accepted, "
+              f"{b['timestamps']['duplicates']} duplicates, {b['timestamps']['lost']} lost")
+    return 0 if sc["attitude_received"] else 1

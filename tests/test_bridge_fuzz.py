@@ -76,9 +76,9 @@ def test_fuzzed_frames_crash_nothing_and_output_stays_finite(tmp_path, autopilot
                 kind = m.get_type()
                 if kind in out:
                     out[kind] += 1
-                    values = {"ATTITUDE": lambda: (m.roll, m.pitch, m.yaw, m.rollspeed, m.pitchspeed, m.yawspeed),
-                              "ATTITUDE_QUATERNION": lambda: (m.q1, m.q2, m.q3, m.q4),
-                              "NAMED_VALUE_FLOAT": lambda: (m.value,)}[kind]()
+                    fields = {"ATTITUDE": ("roll", "pitch", "yaw", "rollspeed", "pitchspeed", "yawspeed"),
+                              "ATTITUDE_QUATERNION": ("q1", "q2", "q3", "q4"), "NAMED_VALUE_FLOAT": ("value",)}[kind]
+                    values = [getattr(m, f) for f in fields]
                     if not all(math.isfinite(v) for v in values):
                         out["nonfinite"] += 1
                     last[kind] = m
@@ -137,7 +137,7 @@ def test_fuzzed_frames_crash_nothing_and_output_stays_finite(tmp_path, autopilot
     assert c.get("internal_errors", 0) == 0 and c.get("parser_errors", 0) == 0, bridge.log
     assert out["nonfinite"] == 0
     assert out["ATTITUDE"] > 1000 and out["ATTITUDE_QUATERNION"] > 1000 and out["NAMED_VALUE_FLOAT"] > 0
-    rejected = c.get("bad_crc", 0) + c.get("garbage_bytes", 0) + c.get("bad_frames", 0) + c.get("implausible_samples", 0)
+    rejected = sum(c.get(k, 0) for k in ("bad_crc", "garbage_bytes", "bad_frames", "implausible_samples"))
     assert rejected > 1000
     final = last["ATTITUDE"]
     assert abs(final.roll) < math.radians(3) and abs(final.pitch) < math.radians(3)

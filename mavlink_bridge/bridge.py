@@ -46,8 +46,6 @@ PLAUSIBLE_GYRO_RAD_S = 70.0
 """A gyro reading above this norm (4000 deg/s, twice the widest MEMS range) is garbage, not motion."""
 PLAUSIBLE_ACCEL_M_S2 = 400.0
 """An accelerometer reading above this norm (about 40 g) is garbage."""
-AIDING_MAX_AGE_S = 1.0
-"""Airspeed / velocity older than this (by arrival) are not passed to the estimator."""
 
 _FLOAT32_MAX = 3.4e38
 _NON_AUTOPILOT_TYPES = {mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_TYPE_GIMBAL,
@@ -78,8 +76,10 @@ class Bridge:
         self.autopilot_last_seen = -math.inf
         self.autopilot_lost = False
         self.unix_minus_boot_us: int | None = None
-        self.airspeed: tuple[float, float] | None = None  # (value m/s, arrival s)
-        self.vel_ned: tuple[tuple[float, float, float], float] | None = None
+        # aiding measured since the last IMU sample: passed with the next sample, once (the estimator
+        # wants each measurement at the sample it belongs to, NaN / None at the others)
+        self.airspeed_new: float | None = None
+        self.vel_ned_new: tuple[float, float, float] | None = None
         self.last_att = None
         self.last_att_boot_ms = 0
         self.last_out_t_s = -math.inf
@@ -181,9 +181,11 @@ class Bridge:
         elif kind == "VFR_HUD":
             v = decode.decode_airspeed(msg)
             if v is not None:
-                self.airspeed = (v, now)
+                self.airspeed_new = v
+                self.count["airspeed_received"] += 1
         elif kind == "GLOBAL_POSITION_INT":
-            self.vel_ned = (decode.decode_velocity_ned(msg), now)
+            self.vel_ned_new = decode.decode_velocity_ned(msg)
+            self.count["velocity_received"] += 1
         elif kind == "SYSTEM_TIME":
             if int(msg.time_unix_usec) > 0:
                 self.unix_minus_boot_us = int(msg.time_unix_usec) - int(msg.time_boot_ms) * 1000
@@ -254,8 +256,8 @@ class Bridge:
             c["accel_clipped" if r.accel_clipped else "accel_missing"] += 1
             accel = (0.0, 0.0, 0.0)  # no usable direction: a gyro-only step (min_accel_norm_m_s2)
         t_s = self.clock.seconds(r.time_us)
-        airspeed = self.airspeed[0] if self.airspeed and now - self.airspeed[1] < AIDING_MAX_AGE_S else None
-        vel = self.vel_ned[0] if self.vel_ned and now - self.vel_ned[1] < AIDING_MAX_AGE_S else None
+        airspeed, vel = self.airspeed_new, self.vel_ned_new
+        self.airspeed_new = self.vel_ned_new = None
         att = self.filter.update_sample(ImuSample(t_s, gyro, accel, airspeed_m_s=airspeed, vel_ned_m_s=vel))
         st = att.diagnostics.status
         if st & Status.RESET:

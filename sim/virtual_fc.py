@@ -229,6 +229,10 @@ class FlightReport:
     att_recv_wall_s: np.ndarray
     att_latency_s: np.ndarray
     """Receive time minus the send time of the sample it belongs to (wall clock), s."""
+    airspeed_idx: np.ndarray
+    """Source samples at which VFR_HUD (airspeed) was sent."""
+    velocity_idx: np.ndarray
+    """Source samples at which GLOBAL_POSITION_INT (velocity) was sent."""
     euler_idx: np.ndarray
     euler_rpy: np.ndarray
     """Matched ATTITUDE (Euler) messages: source index and (roll, pitch, yaw) rad."""
@@ -488,6 +492,7 @@ class VirtualFlightController:
         n = len(s)
         send_wall = np.full(n, np.nan)
         sent = np.zeros(n, bool)
+        aid_sent = {"VFR_HUD": np.zeros(n, bool), "GLOBAL_POSITION_INT": np.zeros(n, bool)}
         next_hb = next_sys = next_att = t0
         wall0 = time.monotonic() + 0.05
         self._now_src = t0
@@ -538,13 +543,15 @@ class VirtualFlightController:
                     self._count("imu_sent")
                 else:
                     buf = self._aiding(mid, i, ts)
+                    if buf is not None:
+                        aid_sent[self.names[mid]][i] = True
                 if buf is not None:
                     self._emit(buf, ts)
         self._offline = False
         if self._held is not None:
             self.link.send(self._held)
         self._serve_until(time.monotonic() + self.linger_s)
-        return self._report(send_wall, sent)
+        return self._report(send_wall, sent, aid_sent)
 
     def _match(self, entries, send_wall):
         """Source index of each (recv wall, time_boot_ms, value): by boot time, in the boot epoch that
@@ -568,7 +575,7 @@ class VirtualFlightController:
         return (np.asarray(idx_out, int), np.asarray(vals, float).reshape(-1, len(entries[0][2]) if entries else 4),
                 np.asarray(walls, float), np.asarray(lat, float))
 
-    def _report(self, send_wall, sent) -> FlightReport:
+    def _report(self, send_wall, sent, aid_sent) -> FlightReport:
         idx, q, walls, lat = self._match(self._att, send_wall)
         eidx, rpy, _, _ = self._match(self._euler, send_wall)
         self.counts["rx_attitude_quaternion"] = len(self._att)
@@ -577,8 +584,10 @@ class VirtualFlightController:
         if self.forward is not None:
             self.forward.close()
         return FlightReport(self.source.name, self.autopilot, self.speedup, np.flatnonzero(sent), idx,
-                            q.reshape(-1, 4), walls, lat, eidx, rpy.reshape(-1, 3), dict(self.counts),
-                            list(self.requests), float(self.rate_hz[self.imu_id]), dict(self.sources_seen))
+                            q.reshape(-1, 4), walls, lat, np.flatnonzero(aid_sent["VFR_HUD"]),
+                            np.flatnonzero(aid_sent["GLOBAL_POSITION_INT"]), eidx, rpy.reshape(-1, 3),
+                            dict(self.counts), list(self.requests), float(self.rate_hz[self.imu_id]),
+                            dict(self.sources_seen))
 
 
 # ---------------------------------------------------------------------------------------- scoring
@@ -602,7 +611,17 @@ def score(report: FlightReport, source: SampleSource, params=None, *, after_s: f
     q_ref = source.q_true[idx[keep]]
     live = np.degrees(metrics.inclination_error_rad(report.att_q[keep], q_ref))
     sent = report.sent_idx
-    offline = estimate(source.t_s[sent], source.gyro_rad_s[sent], source.accel_m_s2[sent], params)
+    # the aiding gyrovert had: each VFR_HUD / GLOBAL_POSITION_INT at the first IMU sample sent after it
+    n = len(source)
+    airspeed, vel = np.full(n, np.nan), np.full((n, 3), np.nan)
+    for aid_idx, values, out_arr in ((report.airspeed_idx, source.airspeed_m_s, airspeed),
+                                     (report.velocity_idx, source.vel_ned_m_s, vel)):
+        if values is None or len(aid_idx) == 0 or len(sent) == 0:
+            continue
+        at = sent[np.clip(np.searchsorted(sent, aid_idx, side="right"), 0, len(sent) - 1)]
+        out_arr[at] = values[aid_idx]
+    offline = estimate(source.t_s[sent], source.gyro_rad_s[sent], source.accel_m_s2[sent], params,
+                       airspeed_m_s=airspeed[sent], vel_ned_m_s=vel[sent])
     pos = np.searchsorted(sent, idx[keep])
     pos = np.clip(pos, 0, max(len(sent) - 1, 0))
     off = np.degrees(metrics.inclination_error_rad(offline.q[pos], q_ref)) if len(sent) else np.zeros(0)

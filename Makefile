@@ -6,14 +6,21 @@ STAMP  := $(VENV)/.installed-stamp
 DEMO_IMU := flight_logs/broad/21_undisturbed_fast_combined.imu.csv.gz
 DEMO_REF := flight_logs/broad/21_undisturbed_fast_combined.reference.csv.gz
 
-.PHONY: demo test bench lint clean
+.PHONY: demo demo-broad test bench bench-latency lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test]'
 	touch $(STAMP)
 
+# The main demo: a virtual ArduPilot plane flies S-turns and a steady turn (40 s of flight, 8x faster
+# than real time) to `gyrovert bridge` over UDP on 127.0.0.1, and the attitude that comes back over
+# MAVLink is scored against the truth, beside accelerometer-only tilt and an offline replay.
 demo: $(STAMP)
+	$(VENV)/bin/gyrovert vfc --run-bridge --synthetic turns --duration-s 40 --speedup 8
+
+# The BROAD benchmark trial shipped in flight_logs/, replayed offline.
+demo-broad: $(STAMP)
 	$(VENV)/bin/gyrovert replay $(DEMO_IMU) -o demo_estimate.csv --reference $(DEMO_REF)
 
 test: $(STAMP)
@@ -22,6 +29,10 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,bench]'
 	$(PY) benchmarks/broad.py
+
+# IMU at 1 kHz in real time for 60 s through the bridge: latency and CPU (SOAK=1: 10 minutes, memory).
+bench-latency: $(STAMP)
+	$(PY) benchmarks/bridge_latency.py $(if $(SOAK),--soak,)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

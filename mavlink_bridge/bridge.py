@@ -18,6 +18,7 @@ Bad input is counted and skipped, never raised: bad frames, bad CRCs and signatu
 
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import math
@@ -99,6 +100,11 @@ class Bridge:
               imu=f"{self.imu_name}[{self.opts.imu_id}]", tau_s=self.params.resolved_tau_s,
               signing=("required" if self.signing.require else "on") if self.signing.key else "off")
         deadline = self._t0 + self.opts.duration_s if self.opts.duration_s else math.inf
+        # Everything allocated so far (numpy, pymavlink's message tables: ~10^5 objects) lives for the
+        # whole run: move it out of the garbage collector's sight, so that a full collection does not
+        # walk it all and stall an ATTITUDE by milliseconds.
+        gc.collect()
+        gc.freeze()
         while not should_stop():
             now = self.now()
             if now >= deadline:

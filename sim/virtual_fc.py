@@ -494,6 +494,10 @@ class VirtualFlightController:
         sent = np.zeros(n, bool)
         aid_sent = {"VFR_HUD": np.zeros(n, bool), "GLOBAL_POSITION_INT": np.zeros(n, bool)}
         next_hb = next_sys = next_att = t0
+        import gc
+
+        gc.collect()
+        gc.freeze()  # keep full collections (milliseconds over numpy's objects) out of the timing
         wall0 = time.monotonic() + 0.05
         self._now_src = t0
         self.wall0, self.t0 = wall0, t0
@@ -533,9 +537,6 @@ class VirtualFlightController:
             for mid, rate in self.rate_hz.items():
                 if rate <= 0 or ts + 1e-9 < self.next_due[mid]:
                     continue
-                period = 1.0 / rate
-                nd = self.next_due[mid] + period
-                self.next_due[mid] = nd if nd > ts - period else ts + period  # never a burst to catch up
                 if mid == self.imu_id:
                     buf = self._imu(i, ts)
                     sent[i] = True
@@ -543,10 +544,13 @@ class VirtualFlightController:
                     self._count("imu_sent")
                 else:
                     buf = self._aiding(mid, i, ts)
-                    if buf is not None:
-                        aid_sent[self.names[mid]][i] = True
-                if buf is not None:
-                    self._emit(buf, ts)
+                    if buf is None:  # not measured at this sample (GPS at 5 Hz in a 400 Hz log): still due
+                        continue
+                    aid_sent[self.names[mid]][i] = True
+                period = 1.0 / rate
+                nd = self.next_due[mid] + period
+                self.next_due[mid] = nd if nd > ts - period else ts + period  # never a burst to catch up
+                self._emit(buf, ts)
         self._offline = False
         if self._held is not None:
             self.link.send(self._held)

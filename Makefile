@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed-stamp
 DEMO_IMU := flight_logs/broad/21_undisturbed_fast_combined.imu.csv.gz
 DEMO_REF := flight_logs/broad/21_undisturbed_fast_combined.reference.csv.gz
 
-.PHONY: demo demo-broad test bench bench-latency lint clean
+.PHONY: demo demo-broad test bench bench-sim bench-latency lint clean
 
 $(STAMP): pyproject.toml
 	test -x $(PY) || python3 -m venv $(VENV)
@@ -29,6 +29,9 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,bench]'
 	$(PY) benchmarks/broad.py
+
+bench-sim: $(STAMP)
+	$(PY) benchmarks/sim_suite.py
 
 # IMU at 1 kHz in real time for 60 s through the bridge: latency and CPU (SOAK=1: 10 minutes, memory).
 bench-latency: $(STAMP)

@@ -84,6 +84,7 @@ class Bridge:
         self.last_att = None
         self.last_att_boot_ms = 0
         self.last_out_t_s = -math.inf
+        self.next_out_t_s = -math.inf
         self._t0 = self.now()
         self._next_heartbeat = self._t0
         self._next_diag = self._t0
@@ -275,9 +276,17 @@ class Bridge:
         c["imu_used"] += 1
         self.last_att = att
         self.last_att_boot_ms = self._boot_ms(r.time_us, t_s)
+        # output on a grid of sensor time, each tick taking the sample nearest to it (jittered IMU times
+        # must not make a 50 Hz output drift down to 46 Hz)
         period = 1.0 / self.opts.attitude_rate_hz if self.opts.attitude_rate_hz else 0.0
-        if t_s - self.last_out_t_s >= period * 0.999 or t_s < self.last_out_t_s or st & Status.RESET:
+        half_sample = 0.5 * self.clock.counts.nominal_period_s if period else 0.0
+        if not math.isfinite(half_sample):
+            half_sample = 0.0
+        if t_s + half_sample >= self.next_out_t_s or t_s < self.last_out_t_s or st & Status.RESET:
             self.send_attitude(att, self.last_att_boot_ms)
+            self.next_out_t_s += period
+            if self.next_out_t_s <= t_s + half_sample or self.next_out_t_s > t_s + period + half_sample:
+                self.next_out_t_s = t_s + period  # first sample, after a gap or a reboot
             self.last_out_t_s = t_s
 
     def _boot_ms(self, time_us: int, t_s: float) -> int:

@@ -1,10 +1,15 @@
-"""Run the estimator over a recorded IMU file (the CSV contract) and write the attitude.
+"""Run the estimator over a recorded flight log or IMU file and write the attitude and a report.
+
+Inputs: ArduPilot DataFlash .bin, MAVLink .tlog, PX4 .ulg (the format is read from the file), or the
+CSV contract. For a flight log the autopilot's own attitude is the reference: the summary gives the
+RMS and maximum roll, pitch and inclination difference from it, the time the accelerometer correction
+was gated off, vibration and clipping; --report DIR adds summary.md, summary.json and attitude.png.
+Several logs at once (gyrovert replay logs/*.bin --jobs 2) print one row per log.
+
 
 Input columns: t [s], gx,gy,gz [rad/s], ax,ay,az [m/s^2, body FRD, (0,0,-9.81) level at rest];
 optional mx,my,mz [gauss], airspeed [m/s], vn,ve,vd [m/s NED]. Output columns:
-t,qw,qx,qy,qz,roll,pitch,yaw [rad], then status,accel_weight,tilt_error,bias_x,bias_y,bias_z,tau.
-The default filter is the gated one (inertial-frame low-pass, adaptive tau, acceleration gate, gyro bias
-estimation, airspeed/velocity aiding when those columns are present); --plain runs the paper's filter.
+t,qw,qx,qy,qz,roll,pitch,yaw [rad], then status,accel_weight,tilt_error,bias_x,bias_y,bias_z.
 Bad rows are skipped and counted. With --reference REF.csv (t,qw,qx,qy,qz[,scored]) the
 inclination error against that reference is printed (the BROAD benchmark metric).
 """
@@ -18,14 +23,22 @@ from pathlib import Path
 
 from .filter_options import add_filter_arguments, params_from_args
 
-HELP = "estimate attitude for every sample of an IMU CSV file"
+HELP = "estimate attitude for every sample of a flight log (.bin, .tlog, .ulg) or IMU CSV file"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("input", type=Path, help="IMU samples, CSV contract (.csv or .csv.gz)")
-    p.add_argument("-o", "--output", type=Path, help="attitude CSV to write (.csv or .csv.gz)")
+    p.add_argument("inputs", type=Path, nargs="+", metavar="LOG",
+                   help="flight log (.bin, .tlog, .ulg) or IMU samples in the CSV contract (.csv, .csv.gz)")
+    p.add_argument("-o", "--output", type=Path,
+                   help="attitude CSV to write (.csv or .csv.gz); with several logs, a folder for LOG.estimate.csv")
     p.add_argument("--reference", type=Path,
                    help="reference attitude CSV (t,qw,qx,qy,qz, optional scored) to score against")
+    p.add_argument("--report", type=Path, metavar="DIR",
+                   help="write summary.md, summary.json and attitude.png here (a subfolder per log with several)")
+    p.add_argument("--imu", type=int, default=0, metavar="N", help="IMU instance to read (0 = first; default 0)")
+    p.add_argument("--boot", type=int, metavar="K",
+                   help="for a telemetry log spanning several autopilot boots: which one (default: the longest)")
+    p.add_argument("--jobs", type=int, default=1, metavar="N", help="logs replayed in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--offline", action="store_true",
                    help="acausal estimate for log analysis: a forward and a backward pass, using the future too")
@@ -35,41 +48,195 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def score_against_reference(t_s, q_est, accel_m_s2, t_ref, q_ref, scored) -> dict:
     """Inclination RMSE / max (deg) of the estimate and of accelerometer-only tilt against a reference.
 
-    Reference rows are matched to estimate rows by timestamp (within 1 us); only matched rows where
-    the reference is finite (and ``scored``, when given) count.
+    The estimate is taken at each reference time: exactly where the times coincide (within 1 us,
+    a reference sampled with the IMU, as BROAD's), else interpolated between the two IMU samples around
+    it (a reference at its own rate, as an autopilot's). Only reference rows that are finite (and
+    ``scored``, when given) and inside the estimate's time span count.
     """
     import numpy as np
 
     from estimator import accel_tilt_array, metrics, quaternion
 
-    idx = np.searchsorted(t_ref, t_s)
-    idx = np.clip(idx, 0, max(len(t_ref) - 1, 0))
-    if len(t_ref) == 0:
-        matched = np.zeros(len(t_s), bool)
-    else:
-        left = np.clip(idx - 1, 0, len(t_ref) - 1)
-        closer_left = np.abs(t_ref[left] - t_s) < np.abs(t_ref[idx] - t_s)
-        idx = np.where(closer_left, left, idx)
-        matched = np.abs(t_ref[idx] - t_s) <= 1e-6
-    mask = matched & np.all(np.isfinite(q_ref[idx]), axis=1)
-    if scored is not None:
-        mask &= scored[idx]
+    from .logs.compare import interpolate_quaternions
+
+    t_s = np.asarray(t_s, float)
+    t_ref = np.asarray(t_ref, float)
     roll_a, pitch_a = accel_tilt_array(accel_m_s2)
     q_acc = quaternion.from_euler_array(roll_a, pitch_a, np.zeros_like(roll_a))
+    q_at, valid = interpolate_quaternions(t_s, q_est, t_ref)
+    q_acc_at, _ = interpolate_quaternions(t_s, q_acc, t_ref)
+    if len(t_s) and len(t_ref):  # exact matches, also at the very ends of the record
+        idx = np.clip(np.searchsorted(t_s, t_ref), 0, len(t_s) - 1)
+        left = np.clip(idx - 1, 0, len(t_s) - 1)
+        idx = np.where(np.abs(t_s[left] - t_ref) < np.abs(t_s[idx] - t_ref), left, idx)
+        exact = np.abs(t_s[idx] - t_ref) <= 1e-6
+        q_at[exact], q_acc_at[exact] = q_est[idx[exact]], q_acc[idx[exact]]
+        valid |= exact
+    mask = valid & np.all(np.isfinite(q_ref), axis=1)
+    if scored is not None:
+        mask &= scored
     out = {"samples_scored": int(mask.sum())}
-    for name, q in (("gyrovert", q_est), ("accel_only", q_acc)):
-        err = np.degrees(metrics.inclination_error_rad(q[mask], q_ref[idx][mask]))
+    for name, q in (("gyrovert", q_at), ("accel_only", q_acc_at)):
+        err = np.degrees(metrics.inclination_error_rad(q[mask], q_ref[mask]))
         out[name] = {"inclination_rmse_deg": metrics.rmse(err),
                      "inclination_max_deg": float(err.max()) if err.size else float("nan")}
     return out
 
 
+def _is_plain_csv(path: Path) -> bool:
+    from .logs import LogFormatError, detect_format
+
+    try:
+        return detect_format(path) == "csv"
+    except (LogFormatError, OSError):
+        return False
+
+
 def run(args: argparse.Namespace) -> int:
+    if len(args.inputs) > 1:
+        return _run_many(args)
+    if _is_plain_csv(args.inputs[0]) and args.report is None:
+        args.input = args.inputs[0]
+        return _run_csv(args)
+    return _run_log(args)
+
+
+def _write_output(path: Path, est) -> None:
+    from .csv_contract import write_estimate_csv
+
+    write_estimate_csv(path, est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
+        "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
+        "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1],
+        "bias_z": est.gyro_bias_rad_s[:, 2], "tau": est.tau_s})
+
+
+def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
+                reference: Path | None = None, offline: bool = False):
+    """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
+    from .csv_contract import read_attitude_csv
+    from .logs import LogFormatError, ReferenceAttitude, read_log
+    from .logs.report import replay_log, write_report
+
+    log = read_log(path, imu=imu, boot=boot)
+    if len(log.imu) == 0:
+        raise LogFormatError(f"{path}: no usable IMU sample ({log.counts.summary()})")
+    if reference is not None:
+        t_ref, q_ref, _, _ = read_attitude_csv(reference)
+        log.reference = ReferenceAttitude(t_ref, q_ref, f"{reference}")
+    r = replay_log(log, params, offline=offline)
+    if output is not None:
+        _write_output(output, r.estimate)
+        r.summary["output"] = str(output)
+    if report is not None:
+        paths = write_report(r, report)
+        r.summary["report"] = {k: str(v) for k, v in paths.items()}
+        paths["json"].write_text(json.dumps(r.summary, indent=2) + "\n")
+    return r.summary, r
+
+
+def _job(path: Path, params, imu, boot, output, report, offline=False) -> dict:
+    """One log of a many-log run, in a worker process: errors become a row, never a crash."""
+    from .logs import LogFormatError
+
+    try:
+        return _replay_one(path, params, imu, boot, output, report, offline=offline)[0]
+    except (LogFormatError, OSError) as exc:
+        return {"log": str(path), "error": str(exc)}
+
+
+def _progress(done: int, total: int, name: str) -> None:
+    width = 30
+    filled = int(width * done / max(total, 1))
+    sys.stderr.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {done}/{total} {name[:40]:<40}")
+    if done == total:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def _run_many(args: argparse.Namespace) -> int:
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    from .logs.report import summary_table
+
+    try:
+        params = params_from_args(args)
+    except ValueError as exc:
+        print(f"gyrovert replay: bad filter parameter: {exc}", file=sys.stderr)
+        return 2
+    if args.reference is not None:
+        print("gyrovert replay: --reference applies to one input only", file=sys.stderr)
+        return 2
+    if args.jobs < 1:
+        print(f"gyrovert replay: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
+        return 2
+    stems = {}
+    for p in args.inputs:
+        stem = p.name
+        stems[p] = stem if stem not in stems.values() else f"{p.parent.name}_{stem}"
+    if args.output is not None:
+        args.output.mkdir(parents=True, exist_ok=True)
+    jobs = [(p, params, args.imu, args.boot,
+             args.output / f"{stems[p]}.estimate.csv" if args.output else None,
+             args.report / stems[p] if args.report else None, args.offline) for p in args.inputs]
+    summaries: dict[Path, dict] = {}
+    _progress(0, len(jobs), "")
+    if args.jobs == 1:
+        for j in jobs:
+            summaries[j[0]] = _job(*j)
+            _progress(len(summaries), len(jobs), j[0].name)
+    else:
+        with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+            futures = {pool.submit(_job, *j): j[0] for j in jobs}
+            for fut in as_completed(futures):
+                summaries[futures[fut]] = fut.result()
+                _progress(len(summaries), len(jobs), futures[fut].name)
+    ordered = [summaries[p] for p in args.inputs]
+    table = summary_table(ordered)
+    if args.report is not None:
+        args.report.mkdir(parents=True, exist_ok=True)
+        (args.report / "summary.md").write_text("# gyrovert replay: summary\n\n" + table)
+        (args.report / "summary.json").write_text(json.dumps(ordered, indent=2) + "\n")
+    if args.json:
+        print(json.dumps(ordered))
+    else:
+        print(table, end="")
+    return 0 if all("error" not in s for s in ordered) else 1
+
+
+def _run_log(args: argparse.Namespace) -> int:
+    from .csv_contract import CsvContractError
+    from .logs import LogFormatError
+    from .logs.report import markdown_summary
+
+    try:
+        params = params_from_args(args)
+    except ValueError as exc:
+        print(f"gyrovert replay: bad filter parameter: {exc}", file=sys.stderr)
+        return 2
+    path = args.inputs[0]
+    try:
+        summary, _ = _replay_one(path, params, args.imu, args.boot, args.output, args.report, args.reference,
+                                 offline=args.offline)
+    except (LogFormatError, CsvContractError, OSError) as exc:
+        print(f"gyrovert replay: {exc}", file=sys.stderr)
+        return 1 if isinstance(exc, LogFormatError) else 2
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    print(markdown_summary(summary), end="")
+    if args.output:
+        print(f"\nwrote {args.output}")
+    if args.report:
+        print(f"report: {', '.join(summary['report'].values())}")
+    return 0
+
+
+def _run_csv(args: argparse.Namespace) -> int:
     import numpy as np
 
     from estimator import Status, estimate, estimate_offline
 
-    from .csv_contract import CsvContractError, read_attitude_csv, read_imu_csv, write_estimate_csv
+    from .csv_contract import CsvContractError, read_attitude_csv, read_imu_csv
 
     try:
         params = params_from_args(args)
@@ -90,10 +257,7 @@ def run(args: argparse.Namespace) -> int:
     est = run_filter(table.t_s, table.gyro_rad_s, table.accel_m_s2, params, airspeed_m_s=table.airspeed_m_s,
                      vel_ned_m_s=table.vel_ned_m_s)
     if args.output:
-        write_estimate_csv(args.output, est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
-            "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
-            "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1],
-            "bias_z": est.gyro_bias_rad_s[:, 2], "tau": est.tau_s})
+        _write_output(args.output, est)
     dt = np.diff(table.t_s, prepend=table.t_s[0])
 
     duration = float(table.t_s[-1] - table.t_s[0])

@@ -62,6 +62,7 @@ class SampleClock:
         self._last_us: int | None = None
         self._base_us = 0
         self._period_us = math.nan
+        self._recent_dt: list[int] = []
         self.last_gap_s = 0.0
 
     def classify(self, time_us: int) -> str:
@@ -95,11 +96,13 @@ class SampleClock:
             c.gaps += 1
             self.last_gap_s = dt * 1e-6
             return ClockVerdict.GAP
-        # nominal period: a slow running minimum-biased average (robust to the occasional lost sample)
-        if not math.isfinite(self._period_us) or dt < self._period_us:
-            self._period_us = float(dt) if not math.isfinite(self._period_us) else 0.5 * (self._period_us + dt)
-        else:
-            self._period_us += 0.01 * (min(dt, 1.2 * self._period_us) - self._period_us)
+        # nominal period: the median of the last steps (robust to jitter and to the lost samples themselves)
+        recent = self._recent_dt
+        recent.append(dt)
+        if len(recent) > 63:
+            del recent[:32]
+        if len(recent) in (1, 4, 16) or len(recent) % 16 == 0:
+            self._period_us = float(sorted(recent)[len(recent) // 2])
         c.nominal_period_s = self._period_us * 1e-6
         if dt > 1.5 * self._period_us:
             c.lost += max(int(round(dt / self._period_us)) - 1, 0)

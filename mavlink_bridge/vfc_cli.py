@@ -84,6 +84,31 @@ def _filter_flags(args: argparse.Namespace) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sim.virtual_fc import source_from_csv, synthetic_source
+
+    try:
+        if args.imu:
+            if not args.truth:
+                raise ValueError("--imu needs --truth (the true attitude to score against)")
+            source = source_from_csv(args.imu, args.truth)
+        else:
+            source = synthetic_source(args.synthetic or "turns", args.duration_s, args.rate_hz, seed=args.seed)
+    except (ValueError, OSError) as exc:
+        print(f"gyrovert vfc: {exc}", file=sys.stderr)
+        return 2
+    return fly(source, args)
+
+
+def fly_source(source, argv: list[str]) -> int:
+    """Fly ``source`` (a :class:`sim.virtual_fc.SampleSource`) with ``gyrovert vfc`` options given as
+    ``argv`` (``gyrovert sim SCENARIO --mavlink URL`` comes through here)."""
+    p = argparse.ArgumentParser(prog="gyrovert vfc")
+    add_arguments(p)
+    return fly(source, p.parse_args(argv))
+
+
+def fly(source, args: argparse.Namespace) -> int:
+    """Stream ``source`` as a flight controller, score what comes back, print the table."""
     import os
     import signal
     import subprocess
@@ -91,19 +116,13 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from sim.virtual_fc import Faults, VirtualFlightController, format_score, score, source_from_csv, synthetic_source
+    from sim.virtual_fc import Faults, VirtualFlightController, format_score, score
 
     from .signing import SigningPolicy, load_key_file
 
     say = (lambda text: None) if args.quiet else (lambda text: print(f"vfc: {text}", file=sys.stderr))
     try:
         params = params_from_args(args)
-        if args.imu:
-            if not args.truth:
-                raise ValueError("--imu needs --truth (the true attitude to score against)")
-            source = source_from_csv(args.imu, args.truth)
-        else:
-            source = synthetic_source(args.synthetic or "turns", args.duration_s, args.rate_hz, seed=args.seed)
         faults = Faults(loss=args.loss, duplicate=args.duplicate, reorder=args.reorder, garbage=args.garbage,
                         bad_crc=args.bad_crc, window_s=tuple(args.fault_window), reboot_at_s=args.reboot_at,
                         outage_s=tuple(args.outage) if args.outage else None)

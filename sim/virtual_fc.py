@@ -35,7 +35,7 @@ import numpy as np
 from estimator import STANDARD_GRAVITY_M_S2, quaternion
 
 __all__ = ["SampleSource", "Faults", "VirtualFlightController", "FlightReport", "score", "format_score",
-           "synthetic_source", "SYNTHETIC_FLIGHTS", "source_from_csv"]
+           "synthetic_source", "SYNTHETIC_FLIGHTS", "source_from_csv", "source_from_bench"]
 
 G = STANDARD_GRAVITY_M_S2
 UNIX_EPOCH_AT_BOOT_US = 1_700_000_000_000_000
@@ -90,6 +90,14 @@ def source_from_csv(imu_csv: str | Path, truth_csv: str | Path) -> SampleSource:
     idx = np.where(np.abs(t_ref[idx - 1] - table.t_s) < np.abs(t_ref[idx] - table.t_s), idx - 1, idx)
     return SampleSource(table.t_s, table.gyro_rad_s, table.accel_m_s2, q_ref[idx], table.airspeed_m_s,
                         table.vel_ned_m_s, name=Path(imu_csv).stem)
+
+
+def source_from_bench(result) -> SampleSource:
+    """A source from a JSBSim bench run (:func:`sim.bench.run_bench`): the IMU samples that reached the
+    estimator, their truth, and the airspeed / GPS velocity at the samples that carry one."""
+    imu, aiding = result.imu, result.aiding
+    return SampleSource(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, result.q_true, aiding.airspeed_m_s,
+                        aiding.vel_ned_m_s, name=f"{result.flight.scenario} ({result.flight.aircraft}, JSBSim)")
 
 
 def _smooth_schedule(t: np.ndarray, knots: list[tuple[float, float]]) -> np.ndarray:
@@ -494,6 +502,7 @@ class VirtualFlightController:
         sent = np.zeros(n, bool)
         aid_sent = {"VFR_HUD": np.zeros(n, bool), "GLOBAL_POSITION_INT": np.zeros(n, bool)}
         next_hb = next_sys = next_att = t0
+        half_sample = 0.5 / s.rate_hz
         import gc
 
         gc.collect()
@@ -535,7 +544,7 @@ class VirtualFlightController:
                 if buf is not None:
                     self._emit(buf, ts)
             for mid, rate in self.rate_hz.items():
-                if rate <= 0 or ts + 1e-9 < self.next_due[mid]:
+                if rate <= 0 or ts + half_sample < self.next_due[mid]:  # the sample nearest each tick
                     continue
                 if mid == self.imu_id:
                     buf = self._imu(i, ts)

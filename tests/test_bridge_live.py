@@ -131,3 +131,19 @@ def test_unix_time_px4_highres_imu(tmp_path):
     assert report["attitude_received"] > 0.9 * report["imu_sent"]
     assert report["gyrovert_mavlink"]["inclination_max_deg"] < 3.0
     assert not math.isnan(report["gyrovert_mavlink"]["inclination_rmse_deg"])
+
+
+def test_gyrovert_sim_scenario_over_mavlink(tmp_path):
+    """The JSBSim bench flown through the virtual flight controller: `gyrovert sim SCENARIO --mavlink URL`."""
+    pytest.importorskip("jsbsim")
+    bridge = BridgeProcess(tmp_path)
+    res = subprocess.run(gyrovert("sim", "turn30", "--duration", "20", "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
+                                  "--speedup", "10"), capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=180)
+    assert bridge.stop() == 0
+    assert res.returncode == 0, res.stdout + res.stderr
+    rows = {line[:28].strip(): line[28:].split() for line in res.stdout.splitlines() if line.startswith("  ")}
+    live, offline = float(rows["gyrovert via MAVLink"][0]), float(rows["gyrovert offline replay"][0])
+    accel = float(rows["accelerometer only"][0])
+    assert abs(live - offline) <= 0.10 * offline + 0.02, res.stdout
+    assert accel > 5 * live  # a 30 degree coordinated turn: the accelerometer alone is fooled
+    assert bridge.stats()["imu_rate_accepted_hz"] == 200.0

@@ -94,6 +94,7 @@ class Bridge:
         self._rate_low_windows = 0
         self._status_prev = (self._t0, Counter())
         self.imu_rate_hz = 0.0
+        self._jitter = (math.nan, math.nan)  # (mean step, its standard deviation) s, over the last status interval
 
     # ------------------------------------------------------------------ loop
     def run(self, should_stop: Callable[[], bool]) -> int:
@@ -363,7 +364,7 @@ class Bridge:
     # ------------------------------------------------------------------ reporting
     def stats(self) -> dict:
         cc = self.clock.counts
-        mean_dt, jitter = self.clock.take_jitter()
+        mean_dt, jitter = self._jitter
         imu_stream = self.streams.streams.get(getattr(mavlink, f"MAVLINK_MSG_ID_{self.imu_name}"))
         sig = signing_counts(self.mav)
         rejected = self.count["rejected_signature"]
@@ -414,8 +415,10 @@ class Bridge:
         dt = max(now - t_prev, 1e-9)
         c = self.count
         self._status_prev = (now, Counter(c))
+        self._jitter = self.clock.take_jitter()
         fields = {"imu_hz": (c["imu_received"] - c_prev["imu_received"]) / dt,
-                  "att_hz": (c["attitude_sent"] - c_prev["attitude_sent"]) / dt}
+                  "att_hz": (c["attitude_sent"] - c_prev["attitude_sent"]) / dt,
+                  "dt_ms": self._jitter[0] * 1e3, "jitter_ms": self._jitter[1] * 1e3}
         fields.update(self.summary_fields())
         if self.last_att is not None:
             fields["roll_deg"] = math.degrees(self.last_att.roll_rad)

@@ -47,8 +47,9 @@ class ClockCounts:
     gaps: int = 0
     unix_time: bool = False
     nominal_period_s: float = math.nan
-    dt_samples: list[float] = field(default_factory=list)
-    """Accepted steps since the last :meth:`SampleClock.take_jitter` (for the status line)."""
+    dt_sums: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    """Count, sum and sum of squares of the accepted steps (s) since the last
+    :meth:`SampleClock.take_jitter`: constant memory for a process that runs for days."""
 
 
 class SampleClock:
@@ -106,8 +107,11 @@ class SampleClock:
         c.nominal_period_s = self._period_us * 1e-6
         if dt > 1.5 * self._period_us:
             c.lost += max(int(round(dt / self._period_us)) - 1, 0)
-        if len(c.dt_samples) < 100_000:
-            c.dt_samples.append(dt * 1e-6)
+        d = dt * 1e-6
+        sums = c.dt_sums
+        sums[0] += 1.0
+        sums[1] += d
+        sums[2] += d * d
         return ClockVerdict.ACCEPT
 
     def seconds(self, time_us: int) -> float:
@@ -116,10 +120,9 @@ class SampleClock:
 
     def take_jitter(self) -> tuple[float, float]:
         """(mean step, standard deviation of the step) in s since the last call; NaN when empty."""
-        d = self.counts.dt_samples
-        self.counts.dt_samples = []
-        if len(d) < 2:
+        n, total, squares = self.counts.dt_sums
+        self.counts.dt_sums = [0.0, 0.0, 0.0]
+        if n < 2:
             return math.nan, math.nan
-        mean = sum(d) / len(d)
-        var = sum((x - mean) ** 2 for x in d) / (len(d) - 1)
-        return mean, math.sqrt(var)
+        mean = total / n
+        return mean, math.sqrt(max(squares / n - mean * mean, 0.0) * n / (n - 1))

@@ -92,6 +92,7 @@ class Bridge:
         self._next_rate_check = self._t0 + 1.0
         self._rate_window = (self._t0, 0)
         self._rate_low_windows = 0
+        self._rate_retry_after = 3  # seconds of low IMU rate before asking again (doubles while it stays low)
         self._status_prev = (self._t0, Counter())
         self.imu_rate_hz = 0.0
         self._jitter = (math.nan, math.nan)  # (mean step, its standard deviation) s, over the last status interval
@@ -354,12 +355,15 @@ class Bridge:
         target = st.accepted_hz or st.asking_hz
         if self.imu_rate_hz < 0.5 * target:
             self._rate_low_windows += 1
-            if self._rate_low_windows >= 3:
+            if self._rate_low_windows >= self._rate_retry_after:
                 event(self.log, logging.WARNING, "stream_rate_low", message=self.imu_name,
-                      received_hz=self.imu_rate_hz, accepted_hz=st.accepted_hz, action="requesting again")
+                      received_hz=self.imu_rate_hz, accepted_hz=st.accepted_hz, action="requesting again",
+                      next_check_s=min(2 * self._rate_retry_after, 60))
                 self.request_streams()
+                self._rate_retry_after = min(2 * self._rate_retry_after, 60)  # an autopilot that never obliges
         else:
             self._rate_low_windows = 0
+            self._rate_retry_after = 3
 
     # ------------------------------------------------------------------ reporting
     def stats(self) -> dict:

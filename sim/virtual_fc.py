@@ -419,9 +419,10 @@ class VirtualFlightController:
                 continue
             self.link.lock_peer(addr)  # udpin: answer whoever talks to us
             msgs = self.mav.parse_buffer(data) or []
-            from mavlink_bridge.mav import reset_parser
+            if self.link.datagram:
+                from mavlink_bridge.mav import reset_parser
 
-            reset_parser(self.mav)
+                reset_parser(self.mav)  # a datagram holds whole frames: never carry a fragment over
             for m in msgs:
                 self._on_message(m, now_wall)
 

@@ -92,6 +92,7 @@ class Bridge:
         self._next_rate_check = self._t0 + 1.0
         self._rate_window = (self._t0, 0)
         self._rate_low_windows = 0
+        self._other_imu: Counter[tuple[str, int]] = Counter()  # IMU messages seen but not read, by (type, id)
         self._rate_retry_after = 3  # seconds of low IMU rate before asking again (doubles while it stays low)
         self._status_prev = (self._t0, Counter())
         self.imu_rate_hz = 0.0
@@ -175,6 +176,7 @@ class Bridge:
                 self.on_imu(msg, now)
             else:
                 self.count["other_imu"] += 1
+                self._other_imu[(kind, decode.imu_instance(msg))] += 1
         elif kind == "COMMAND_ACK":
             st = self.streams.on_ack(int(msg.command), int(msg.result))
             if st is not None:
@@ -352,6 +354,19 @@ class Bridge:
         st = self.streams.streams.get(getattr(mavlink, f"MAVLINK_MSG_ID_{self.imu_name}"))
         if st is None or not self.streams.idle or self.autopilot_lost:
             return
+        if (not self.opts.imu_message and self.count["imu_used"] == 0 and st.result != "accepted"
+                and self._rate_low_windows >= 2 and self._other_imu):
+            # The profile's message does not come (an autopilot that denies or ignores it) but another IMU
+            # message does: read that one instead (each message's units are known) and say so.
+            wanted = [k for k in self._other_imu if k[1] == self.opts.imu_id]
+            if wanted:
+                kind = max(wanted, key=lambda k: (k[0] == "HIGHRES_IMU", self._other_imu[k]))[0]
+                event(self.log, logging.WARNING, "imu_message_switched", asked=self.imu_name, result=st.result,
+                      now_reading=kind, imu_id=self.opts.imu_id, hint="--imu-message to choose")
+                self.imu_name = kind
+                self._other_imu.clear()
+                self.request_streams()
+                return
         target = st.accepted_hz or st.asking_hz
         if self.imu_rate_hz < 0.5 * target:
             self._rate_low_windows += 1

@@ -147,3 +147,14 @@ def test_gyrovert_sim_scenario_over_mavlink(tmp_path):
     assert abs(live - offline) <= 0.10 * offline + 0.02, res.stdout
     assert accel > 5 * live  # a 30 degree coordinated turn: the accelerometer alone is fooled
     assert bridge.stats()["imu_rate_accepted_hz"] == 200.0
+
+
+def test_profile_mismatch_switches_to_the_imu_message_that_arrives(tmp_path):
+    """A bridge set up for PX4 (HIGHRES_IMU) beside an ArduPilot (RAW_IMU only): the request is refused,
+    RAW_IMU keeps coming at 1 Hz, so the bridge reads that instead, says so, and asks for it."""
+    bridge = BridgeProcess(tmp_path, "--autopilot", "px4")
+    report = run_vfc(bridge.port, tmp_path, "--synthetic", "wobble", "--duration-s", "6", "--speedup", "1.5")
+    assert bridge.stop() == 0
+    assert "imu_message_switched" in bridge.log and "now_reading=RAW_IMU" in bridge.log
+    assert bridge.stats()["imu_message"] == "RAW_IMU" and bridge.stats()["imu_rate_accepted_hz"] == 200.0
+    assert report["attitude_received"] > 50 and report["gyrovert_mavlink"]["inclination_max_deg"] < 3.0

@@ -3,8 +3,9 @@
     gyrovert vfc --mavlink udpout:127.0.0.1:14551            # to a running `gyrovert bridge`
     gyrovert vfc --run-bridge --synthetic turns --speedup 4  # starts the bridge too (make demo)
 
-The flight is a built-in synthetic manoeuvre (--synthetic turns|wobble, exact truth, seeded noise)
-or the CSV contract (--imu imu.csv --truth truth.csv, as `gyrovert sim` writes them). The virtual
+The flight is a built-in synthetic manoeuvre (--synthetic turns|wobble, exact truth, seeded noise),
+the CSV contract (--imu imu.csv --truth truth.csv, as `gyrovert sim` writes them), or a recorded
+autopilot log (--log FILE; scored against the log's own attitude estimate). The virtual
 autopilot behaves like ArduPilot (RAW_IMU in milli-units; SET_MESSAGE_INTERVAL denied above
 0.8 x --loop-rate-hz) or PX4 (HIGHRES_IMU). Faults for testing: --loss, --duplicate, --reorder,
 --garbage, --bad-crc (probabilities inside --fault-window), --reboot-at, --outage.
@@ -34,6 +35,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     src.add_argument("--seed", type=int, default=0, help="noise and fault random seed (default 0)")
     src.add_argument("--imu", type=Path, help="IMU CSV (the CSV contract) to play instead")
     src.add_argument("--truth", type=Path, help="truth attitude CSV t,qw,qx,qy,qz for --imu")
+    src.add_argument("--log", type=Path, help="a recorded autopilot log to play (ArduPilot .bin, .tlog, PX4 .ulg), "
+                                              "scored against the log's own attitude estimate")
+    src.add_argument("--log-imu", type=int, default=0, metavar="N", help="IMU instance of --log (default 0)")
     fc = p.add_argument_group("virtual flight controller")
     fc.add_argument("--mavlink", metavar="URL", help="where to stream, e.g. udpout:127.0.0.1:14551")
     fc.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot")
@@ -84,10 +88,12 @@ def _filter_flags(args: argparse.Namespace) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from sim.virtual_fc import source_from_csv, synthetic_source
+    from sim.virtual_fc import source_from_csv, source_from_log, synthetic_source
 
     try:
-        if args.imu:
+        if args.log:
+            source = source_from_log(args.log, args.log_imu)
+        elif args.imu:
             if not args.truth:
                 raise ValueError("--imu needs --truth (the true attitude to score against)")
             source = source_from_csv(args.imu, args.truth)
@@ -183,7 +189,7 @@ def fly(source, args: argparse.Namespace) -> int:
                    header="t,qw,qx,qy,qz,inclination_error_deg,latency_ms", comments="")
     asked = ", ".join(f"{n} {r:g} Hz {res}" for n, r, res in report.requests) or "none"
     print(f"stream requests: {asked}; IMU sent {sc['imu_sent']} at {report.imu_rate_hz:g} Hz")
-    print(format_score(sc, f"Inclination error against the truth, {source.name} "
+    print(format_score(sc, f"Inclination error against {source.truth_name}, {source.name} "
                            f"({sc['attitude_received']} ATTITUDE_QUATERNION from component 191):"))
     if "bridge" in sc:
         b = sc["bridge"]

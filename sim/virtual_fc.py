@@ -35,7 +35,7 @@ import numpy as np
 from estimator import STANDARD_GRAVITY_M_S2, quaternion
 
 __all__ = ["SampleSource", "Faults", "VirtualFlightController", "FlightReport", "score", "format_score",
-           "synthetic_source", "SYNTHETIC_FLIGHTS", "source_from_csv", "source_from_bench"]
+           "synthetic_source", "SYNTHETIC_FLIGHTS", "source_from_csv", "source_from_bench", "source_from_log"]
 
 G = STANDARD_GRAVITY_M_S2
 UNIX_EPOCH_AT_BOOT_US = 1_700_000_000_000_000
@@ -58,6 +58,8 @@ class SampleSource:
     airspeed_m_s: np.ndarray | None = None
     vel_ned_m_s: np.ndarray | None = None
     name: str = "flight"
+    truth_name: str = "the truth"
+    """What ``q_true`` is (a log's own attitude estimate is a reference, not the truth)."""
 
     def __post_init__(self) -> None:
         n = len(self.t_s)
@@ -90,6 +92,26 @@ def source_from_csv(imu_csv: str | Path, truth_csv: str | Path) -> SampleSource:
     idx = np.where(np.abs(t_ref[idx - 1] - table.t_s) < np.abs(t_ref[idx] - table.t_s), idx - 1, idx)
     return SampleSource(table.t_s, table.gyro_rad_s, table.accel_m_s2, q_ref[idx], table.airspeed_m_s,
                         table.vel_ned_m_s, name=Path(imu_csv).stem)
+
+
+def source_from_log(path: str | Path, imu: int = 0) -> SampleSource:
+    """A source from a recorded autopilot log (ArduPilot .bin, .tlog, PX4 .ulg; :func:`mavlink_bridge.logs.read_log`):
+    its IMU and aiding, scored against the autopilot's own attitude estimate (nearest in time, NaN where
+    the log has none within 50 ms)."""
+    from mavlink_bridge.logs import read_log
+
+    log = read_log(path, imu=imu)
+    tab = log.imu
+    q = np.full((len(tab), 4), np.nan)
+    ref = log.reference
+    if ref is not None and len(ref):
+        j = np.clip(np.searchsorted(ref.t_s, tab.t_s), 1, max(len(ref.t_s) - 1, 1))
+        j = np.where(np.abs(ref.t_s[j - 1] - tab.t_s) < np.abs(ref.t_s[np.minimum(j, len(ref.t_s) - 1)] - tab.t_s),
+                     j - 1, np.minimum(j, len(ref.t_s) - 1))
+        near = np.abs(ref.t_s[j] - tab.t_s) <= 0.05
+        q[near] = ref.q[j[near]]
+    return SampleSource(tab.t_s, tab.gyro_rad_s, tab.accel_m_s2, q, tab.airspeed_m_s, tab.vel_ned_m_s,
+                        name=Path(path).name, truth_name=f"the log's own attitude ({ref.source})" if ref else "none")
 
 
 def source_from_bench(result) -> SampleSource:
@@ -621,7 +643,7 @@ def score(report: FlightReport, source: SampleSource, params=None, *, after_s: f
     idx = report.att_idx
     keep = np.ones(len(idx), bool) if after_s is None else source.t_s[idx] >= after_s
     finite = np.all(np.isfinite(report.att_q), axis=1) if len(idx) else np.zeros(0, bool)
-    keep &= finite
+    keep &= finite & np.all(np.isfinite(source.q_true[idx]), axis=1)  # scored only where there is a reference
     q_ref = source.q_true[idx[keep]]
     live = np.degrees(metrics.inclination_error_rad(report.att_q[keep], q_ref))
     sent = report.sent_idx

@@ -158,3 +158,15 @@ def test_profile_mismatch_switches_to_the_imu_message_that_arrives(tmp_path):
     assert "imu_message_switched" in bridge.log and "now_reading=RAW_IMU" in bridge.log
     assert bridge.stats()["imu_message"] == "RAW_IMU" and bridge.stats()["imu_rate_accepted_hz"] == 200.0
     assert report["attitude_received"] > 50 and report["gyrovert_mavlink"]["inclination_max_deg"] < 3.0
+
+
+def test_recorded_log_played_through_the_virtual_flight_controller(tmp_path):
+    """A real ArduPilot DataFlash log shipped in flight_logs/, played over MAVLink 40x faster than it was flown."""
+    log = ROOT / "flight_logs" / "ardupilot" / "arducopter_hexa_gentle.bin"
+    bridge = BridgeProcess(tmp_path)
+    report = run_vfc(bridge.port, tmp_path, "--log", str(log), "--speedup", "40")
+    assert bridge.stop() == 0
+    live, off = report["gyrovert_mavlink"], report["gyrovert_offline"]
+    assert live["samples"] > 1500  # scored against the log's own EKF attitude
+    assert abs(live["inclination_rmse_deg"] - off["inclination_rmse_deg"]) <= 0.10 * off["inclination_rmse_deg"]
+    assert live["inclination_rmse_deg"] < 0.5 * report["accel_only"]["inclination_rmse_deg"]

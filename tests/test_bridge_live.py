@@ -51,6 +51,9 @@ def test_demo_loop_scores_within_10_percent_of_offline_replay(tmp_path):
     assert report["accel_only"]["inclination_rmse_deg"] > 1.3 * live
     stats = bridge.stats()
     assert stats["imu_rate_accepted_hz"] == 200.0 and stats["counts"].get("internal_errors", 0) == 0
+    c = report["counts"]
+    assert c.get("rx_gyrovert_heartbeat", 0) >= 2 and c.get("rx_named_value_float", 0) > 0  # 1 Hz each
+    assert report["sources_seen"].get("1/191", 0) > 0 and set(report["sources_seen"]) == {"1/191"}
 
 
 def test_ardupilot_denies_fast_rates_and_bridge_steps_down(tmp_path):

@@ -147,3 +147,21 @@ def test_bridge_command_rejects_bad_options_without_starting(tmp_path, capsys):
     assert "empty" in capsys.readouterr().err
     assert main(["bridge", "--connect", "udpin:127.0.0.1:0", "--require-signing"]) == 2
     assert "needs a key" in capsys.readouterr().err
+
+
+def test_json_log_lines_and_clean_exit_after_duration(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from bridge_harness import ENV, ROOT, free_udp_port
+
+    res = subprocess.run([sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect",
+                          f"udpin:127.0.0.1:{free_udp_port()}", "--duration-s", "1.2", "--status-interval-s", "0.5",
+                          "--log-format", "json"], capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=30)
+    assert res.returncode == 0
+    events = [json.loads(line) for line in res.stderr.splitlines()]
+    names = [e["event"] for e in events]
+    assert names[0] == "start" and names[-1] == "stop" and "status" in names
+    status = next(e for e in events if e["event"] == "status")
+    assert status["waiting"] == "for the autopilot's heartbeat" and status["imu_hz"] == 0

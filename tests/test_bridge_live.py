@@ -31,8 +31,11 @@ def test_demo_loop_scores_within_10_percent_of_offline_replay(tmp_path):
     within 10 % of `gyrovert replay` on the same flight's CSV."""
     src = synthetic_source("turns", duration_s=24.0, rate_hz=200.0, seed=3)
     imu, truth = tmp_path / "imu.csv", tmp_path / "truth.csv"
-    write_imu_csv(imu, ImuTable(src.t_s, src.gyro_rad_s, src.accel_m_s2, airspeed_m_s=src.airspeed_m_s,
-                               vel_ned_m_s=src.vel_ned_m_s))
+    # airspeed and GPS velocity measured at 10 Hz (NaN between), as an autopilot streams them
+    measured = (np.arange(len(src)) % 20) == 0
+    airspeed = np.where(measured, src.airspeed_m_s, np.nan)
+    vel = np.where(measured[:, None], src.vel_ned_m_s, np.nan)
+    write_imu_csv(imu, ImuTable(src.t_s, src.gyro_rad_s, src.accel_m_s2, airspeed_m_s=airspeed, vel_ned_m_s=vel))
     _write_truth(truth, src.t_s, src.q_true)
 
     bridge = BridgeProcess(tmp_path, "--attitude-rate-hz", "0")

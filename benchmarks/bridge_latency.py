@@ -58,8 +58,11 @@ def _stage_costs(n: int = 20000) -> dict[str, float]:
     msgs = [rx.parse_buffer(f)[0] for f in frames]
     t1 = time.perf_counter()
     readings = [decode.decode_imu(m, prof) for m in msgs]
-    t2 = time.perf_counter()
+    t_decoded = time.perf_counter()
     f = ComplementaryFilter()
+    f.update(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, -9.8))  # the first step loads (or compiles) numba's kernel
+    f.reset()
+    t2 = time.perf_counter()
     atts = [f.update_sample(ImuSample(r.time_us * 1e-6, r.gyro_rad_s, r.accel_m_s2)) for r in readings]
     t3 = time.perf_counter()
     for a in atts:
@@ -67,7 +70,8 @@ def _stage_costs(n: int = 20000) -> dict[str, float]:
         encode.encode_attitude_quaternion(rx, a, 1000)
     t4 = time.perf_counter()
     us = 1e6 / n
-    return {"parse (pymavlink)": (t1 - t0) * us, "decode to SI": (t2 - t1) * us, "filter step": (t3 - t2) * us,
+    return {"parse (pymavlink)": (t1 - t0) * us, "decode to SI": (t_decoded - t1) * us,
+            f"filter step ({f.backend} kernel)": (t3 - t2) * us,
             "encode ATTITUDE + _QUATERNION": (t4 - t3) * us}
 
 
@@ -118,7 +122,10 @@ def main(argv=None) -> int:
     cpu = (warm[-1][1] - warm[0][1]) / (warm[-1][0] - warm[0][0]) if len(warm) > 1 else float("nan")
     sent = report.counts.get("imu_sent", 0)
     p50, p99, pmax = (np.percentile(lat, 50), np.percentile(lat, 99), lat.max()) if lat.size else (np.nan,) * 3
-    print(f"\nbridge latency, IMU {report.imu_rate_hz:g} Hz for {duration:.0f} s: {sent} RAW_IMU sent, "
+    import estimator
+
+    print(f"\nestimator kernel: {estimator.backend()} (GYROVERT_PURE_PYTHON=1 for the Python one)")
+    print(f"bridge latency, IMU {report.imu_rate_hz:g} Hz for {duration:.0f} s: {sent} RAW_IMU sent, "
           f"{lat.size} ATTITUDE_QUATERNION back ({100.0 * lat.size / max(sent, 1):.2f} %)")
     print(f"  {'measure':<34}{'value':>10}{'target':>10}{'ratio':>8}  ok")
     for label, value, target in (("latency p50 [ms]", p50, None), ("latency p99 [ms]", p99, P99_TARGET_MS),

@@ -69,6 +69,8 @@ class Bridge:
         self.signing = signing
         enable_signing(self.mav, signing)
         self.filter = ComplementaryFilter(params)
+        self.filter.update(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, -9.80665))  # load / compile the kernel now, not
+        self.filter.reset()  # on the autopilot's first sample
         self.clock = SampleClock(params.max_gap_s)
         self.streams = StreamRequester()
         self.count: Counter[str] = Counter()
@@ -312,8 +314,7 @@ class Bridge:
         if a is None or q is None:
             self.count["not_sent_nonfinite"] += 1
             return
-        self.link.send(a)
-        self.link.send(q)
+        self.link.send(a + q)  # one datagram: each sendto costs tens of us, and MAVLink parsers take several frames
         self.count["attitude_sent"] += 1
 
     def periodic(self, now: float) -> None:

@@ -17,6 +17,8 @@ SUBCOMMANDS: dict[str, str] = {
     "convert": "mavlink_bridge.convert",
     "tune": "mavlink_bridge.tune",
     "sim": "sim.cli",
+    "bridge": "mavlink_bridge.bridge_cli",
+    "vfc": "mavlink_bridge.vfc_cli",
 }
 
 

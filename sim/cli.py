@@ -34,9 +34,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--vibration", metavar="G,HZ",
                    help="add an engine vibration sinusoid: amplitude in g along body z, frequency in Hz")
     p.add_argument("--no-plot", action="store_true", help="skip attitude.png")
-    # Room for `--mavlink URL` (sim/virtual_fc.py, built separately): it would stream the same
-    # ImuRecord / Aiding that run_bench produces (sim.bench: fly -> simulate_imu -> simulate_aiding)
-    # over a live link instead of, or besides, writing DIR.
+    p.add_argument("--mavlink", metavar="URL",
+                   help="then stream the flight over MAVLink as a virtual flight controller to a running "
+                        "`gyrovert bridge` (e.g. udpout:127.0.0.1:14550) and score the ATTITUDE that comes back")
+    p.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot",
+                   help="with --mavlink: behave like ArduPilot (RAW_IMU) or PX4 (HIGHRES_IMU)")
+    p.add_argument("--speedup", type=float, default=1.0, help="with --mavlink: play this many times real time")
     add_filter_arguments(p)
 
 
@@ -97,8 +100,8 @@ def write_outputs(result, out: Path, plot: bool = True) -> dict:
 def run(args: argparse.Namespace) -> int:
     if args.list:
         return _list()
-    if not args.scenario or not args.output:
-        print("gyrovert sim: give a SCENARIO and -o DIR (or --list)", file=sys.stderr)
+    if not args.scenario or not (args.output or args.mavlink):
+        print("gyrovert sim: give a SCENARIO and -o DIR and/or --mavlink URL (or --list)", file=sys.stderr)
         return 2
     try:
         params = params_from_args(args)
@@ -125,8 +128,22 @@ def run(args: argparse.Namespace) -> int:
         print(f"gyrovert sim: {exc}", file=sys.stderr)
         return 2
     bar.finish("flown and scored")
-    report = write_outputs(result, args.output, plot=not args.no_plot)
-    print_scores(report)
-    print(f"  wrote {args.output}/imu.csv, truth.csv, estimate.csv, report.json"
-          f"{'' if args.no_plot else ', attitude.png'}")
+    if args.output:
+        report = write_outputs(result, args.output, plot=not args.no_plot)
+        print_scores(report)
+        print(f"  wrote {args.output}/imu.csv, truth.csv, estimate.csv, report.json"
+              f"{'' if args.no_plot else ', attitude.png'}")
+    if args.mavlink:
+        from mavlink_bridge.vfc_cli import fly_source
+
+        from .virtual_fc import source_from_bench
+
+        return fly_source(source_from_bench(result), ["--mavlink", args.mavlink, "--autopilot", args.autopilot,
+                                                      "--speedup", str(args.speedup), *_filter_argv(args)])
     return 0
+
+
+def _filter_argv(args: argparse.Namespace) -> list[str]:
+    from mavlink_bridge.vfc_cli import _filter_flags
+
+    return _filter_flags(args)

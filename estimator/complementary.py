@@ -24,6 +24,7 @@ def coefficients(params: FilterParams) -> list[float]:
     c = [0.0] * K.N_COEF
     c[K.C_TAU] = p.resolved_tau_s
     c[K.C_MAX_GAP] = p.max_gap_s
+    c[K.C_HOLD_GAP] = p.hold_gap_s
     c[K.C_MIN_ACCEL] = p.min_accel_norm_m_s2
     c[K.C_PLAIN] = 1.0 if p.plain else 0.0
     c[K.C_G] = p.gravity_m_s2

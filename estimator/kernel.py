@@ -72,6 +72,7 @@ ST_AT_REST = Status.AT_REST
 ST_RECOVERY = Status.RECOVERY
 ST_AIDED_AIRSPEED = Status.AIDED_AIRSPEED
 ST_AIDED_VELOCITY = Status.AIDED_VELOCITY
+ST_GAP_HELD = Status.GAP_HELD
 
 SQRT2 = math.sqrt(2.0)
 
@@ -157,7 +158,8 @@ C_HEADING_TAU = 30
 C_HEADING_WINDOW = 31
 C_REST_TURN = 32
 C_HEADING_REF_ACCEL = 33
-N_COEF = 34
+C_HOLD_GAP = 34
+N_COEF = 35
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -247,8 +249,49 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
     accel_norm = math.sqrt(ax * ax + ay * ay + az * az)
     accel_ok = accel_norm > c[C_MIN_ACCEL] and accel_norm > 0.0
 
-    if not initialised or t - s[S_T] > c[C_MAX_GAP] or t - s[S_T] < -c[C_MAX_GAP]:
-        # First sample, a gap too long to integrate, or time jumped back (reboot).
+    gap = t - s[S_T]
+    hold = False
+    if initialised and c[C_MAX_GAP] < gap <= c[C_HOLD_GAP] and accel_ok:
+        # A gap too long to integrate. If the specific force (less the airspeed's omega x v, when known) is
+        # gravity alone by its norm, it gives the tilt as at start-up; if not (a turn, a pull-up), one sample
+        # points to the apparent vertical and the attitude before the gap is the better guess: hold it.
+        fy = ay
+        fz = az
+        v = airspeed
+        if not math.isfinite(v) and s[S_AS_N] > 0.5 and 0.0 <= t - s[S_AS_T] <= c[C_AID_TIMEOUT] + gap:
+            v = s[S_AS]
+        if c[C_PLAIN] < 0.5 and math.isfinite(v):
+            fy = ay - (gz - s[S_BZ]) * v
+            fz = az + (gy - s[S_BY]) * v
+        if abs(math.sqrt(ax * ax + fy * fy + fz * fz) - c[C_G]) < c[C_GATE_NORM]:
+            ay = fy
+            az = fz
+        else:
+            hold = True
+    if hold:
+        # hold the attitude and the filter memory, and go on from this sample without integrating the gap
+        s[S_T] = t
+        s[S_N_USED] += 1.0
+        s[S_WX] = gx - s[S_BX]
+        s[S_WY] = gy - s[S_BY]
+        s[S_WZ] = gz - s[S_BZ]
+        s[S_J_T] = 0.0  # the velocity interval in progress is broken: start it again at the next fix
+        s[S_JX] = 0.0
+        s[S_JY] = 0.0
+        s[S_JZ] = 0.0
+        s[S_GV_N] = 0.0
+        s[S_HW_T] = 0.0
+        s[S_HWX] = 0.0
+        s[S_HWY] = 0.0
+        s[S_HWZ] = 0.0
+        s[S_HWN] = 0.0
+        s[S_HWE] = 0.0
+        _note_airspeed(s, c, t, airspeed)
+        status = ST_INITIALISED | ST_GAP_HELD
+        s[S_STATUS] = status
+        return status
+    if not initialised or gap > c[C_MAX_GAP] or gap < -c[C_MAX_GAP]:
+        # First sample, a gap (not held), or time jumped back (reboot).
         if not accel_ok:
             s[S_N_SKIPPED] += 1.0
             status = ST_ACCEL_UNUSABLE | (ST_INITIALISED if initialised else 0)

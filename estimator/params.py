@@ -17,7 +17,7 @@ __all__ = ["FilterParams", "DEFAULT_TAU_S"]
 
 # fields that must be finite and > 0, and finite and >= 0 (the rest are checked one by one below)
 _POSITIVE = (
-    "max_gap_s", "gravity_m_s2", "tau_min_s", "tau_max_s", "adapt_rate_floor_rad_s", "stats_window_s",
+    "max_gap_s", "hold_gap_s", "gravity_m_s2", "tau_min_s", "tau_max_s", "adapt_rate_floor_rad_s", "stats_window_s",
     "bias_limit_rad_s", "rest_window_s", "rest_gyro_threshold_rad_s", "rest_accel_threshold_m_s2",
     "bias_rest_tau_s", "rest_max_speed_m_s", "rest_max_tilt_change_rad", "gate_window_s",
     "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2", "gate_resume_angle_rad", "gate_recovery_s",
@@ -69,9 +69,16 @@ class FilterParams:
     Default False."""
 
     max_gap_s: float = 0.5
-    """Longest step in s that is still integrated. A longer gap between timestamps (a lost link,
-    a paused log), or a timestamp that jumps back by more than this (an autopilot reboot),
-    re-initialises the tilt from the accelerometer and keeps the heading. Default 0.5 s."""
+    """Longest step in s that is still integrated. A longer gap between timestamps (a lost link, a paused
+    log) re-initialises the tilt from the accelerometer or holds it (see ``hold_gap_s``); a timestamp that
+    jumps back by more than this (an autopilot reboot) re-initialises it; the heading is kept. Default 0.5 s."""
+
+    hold_gap_s: float = 5.0
+    """Longest gap in s across which the attitude may be held (not integrated). After a gap up to this long,
+    the tilt is re-initialised from the accelerometer (less the airspeed's ``omega x v``, when known) if its
+    norm says it is gravity alone (within ``gate_norm_threshold_m_s2``), and held otherwise: in a turn one
+    sample points to the apparent vertical. After a longer gap it is always re-initialised; the heading is
+    kept. Set it equal to ``max_gap_s`` to re-initialise after every gap. Default 5 s."""
 
     min_accel_norm_m_s2: float = 0.5
     """Below this specific-force norm in m/s^2 (free fall, a dead sensor) the accelerometer has
@@ -211,6 +218,8 @@ class FilterParams:
         for name in ("plain", "gate_enabled"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        if self.hold_gap_s < self.max_gap_s:
+            raise ValueError(f"hold_gap_s ({self.hold_gap_s}) must not be shorter than max_gap_s ({self.max_gap_s})")
         if self.tau_min_s > self.tau_max_s:
             raise ValueError(f"tau_min_s ({self.tau_min_s}) must not exceed tau_max_s ({self.tau_max_s})")
         bias = self.initial_gyro_bias_rad_s

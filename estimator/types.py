@@ -27,8 +27,8 @@ class Status:
     SKIPPED_TIME = 8
     """The timestamp did not increase (duplicate or out of order) and the sample was skipped."""
     RESET = 16
-    """The tilt was (re-)initialised from the accelerometer: first sample, a gap longer than
-    ``max_gap_s``, or a timestamp that jumped back (a reboot). The heading is kept."""
+    """The tilt was (re-)initialised from the accelerometer: first sample, a gap (not held, see
+    ``GAP_HELD``), or a timestamp that jumped back (a reboot). The heading is kept."""
     ACCEL_UNUSABLE = 32
     """The specific-force norm was below ``min_accel_norm_m_s2``: a gyro-only step."""
     GATED = 64
@@ -41,6 +41,9 @@ class Status:
     """The specific force was compensated with the kinematic acceleration from airspeed."""
     AIDED_VELOCITY = 1024
     """The specific force was compensated with the acceleration from NED (GPS) velocity."""
+    GAP_HELD = 2048
+    """A gap longer than ``max_gap_s`` (but not longer than ``hold_gap_s``), during which the vehicle was
+    accelerating (the accelerometer's norm is not g), was not integrated: the attitude was held across it."""
 
     @staticmethod
     def describe(status: int) -> list[str]:

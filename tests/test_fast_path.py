@@ -34,7 +34,9 @@ def record():
     accel[200] = 0.0
     t[300] = t[299]
     t[400] = t[398]
-    t[500:] += 2.0  # a gap: re-initialisation
+    t[500:] += 2.0  # a gap across which the attitude is held (the first sample after it is not gravity alone)
+    accel[500] *= 1.5
+    t[700:] += 6.0  # a gap longer than hold_gap_s: re-initialisation
     airspeed = np.where(np.arange(n) % 25 == 0, 30.0 + np.arange(n) * 1e-3, np.nan)
     vel = np.where(((np.arange(n) % 50 == 0) & (np.arange(n) > n // 2))[:, None], [[30.0, 1.0, -0.5]], np.nan)
     return t, gyro, accel, airspeed, vel
@@ -71,6 +73,7 @@ def test_batch_compiled_equals_python(record, mode, aiding):
     py = estimate(t, gyro, accel, PARAMS[mode], backend="python", **kw)
     nb = estimate(t, gyro, accel, PARAMS[mode], backend="numba", **kw)
     assert np.any(py.status & estimator.Status.SKIPPED_BAD_INPUT) and py.final_state.resets == 2
+    assert np.any(py.status & estimator.Status.GAP_HELD)
     _assert_estimates_equal(py, nb)
 
 

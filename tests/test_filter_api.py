@@ -129,7 +129,7 @@ def test_zero_and_negative_dt_are_skipped():
 
 
 def test_large_gap_and_time_jump_back_reinitialise_tilt_and_keep_heading():
-    params = FilterParams(tau_s=5.0, max_gap_s=0.5, plain=True)
+    params = FilterParams(tau_s=5.0, max_gap_s=0.5, hold_gap_s=1.5, plain=True)
     f = ComplementaryFilter(params)
     f.update(0.0, (0, 0, 0), (0, 0, -9.8))
     for k in range(1, 101):  # yaw at 0.5 rad/s for 1 s
@@ -201,3 +201,32 @@ def test_datasheet_conversions():
     assert tuning.accel_from_mg(1000.0) == pytest.approx(9.80665)
     with pytest.raises(ValueError, match="tau_s"):
         tuning.tilt_sigma_rad(0.0, 1e-3, 1e-3)
+
+
+@pytest.mark.parametrize("plain", [True, False])
+def test_a_short_outage_in_a_turn(plain):
+    """A 2-s gap in a 45-degree turn. Unaided, one accelerometer sample points to the apparent vertical (45
+    degrees off) and its norm says so: the attitude is held. With airspeed, the specific force less omega x v is
+    gravity again: the tilt is re-initialised from it, right. Forcing a plain re-initialisation (hold_gap_s =
+    max_gap_s) takes the apparent vertical."""
+    from synth import coordinated_turn
+
+    from estimator import metrics
+
+    t, gyro, accel, q, airspeed, _ = coordinated_turn(math.radians(45.0), 50.0, 200.0, hold_s=20.0)
+    keep = (t < 20.0) | (t > 22.0)
+    kw = {"plain": True, "tau_s": 2.0} if plain else {}
+    aiding = {} if plain else {"airspeed_m_s": airspeed[keep]}
+    est = estimate(t[keep], gyro[keep], accel[keep], FilterParams(**kw), **aiding)
+    at = np.searchsorted(t[keep], 22.0)
+    err = np.degrees(metrics.inclination_error_rad(est.q, q[keep]))
+    if plain:
+        assert est.status[at] & Status.GAP_HELD and not est.status[at] & Status.RESET
+        # the truth turned meanwhile but its tilt is the same: the held tilt is as good as before the gap
+        assert abs(err[at] - err[at - 1]) < 1.0
+    else:
+        assert est.status[at] & Status.RESET
+        assert err[at:at + 400].max() < 0.5
+    reinit = estimate(t[keep], gyro[keep], accel[keep], FilterParams(hold_gap_s=0.5, **kw), **aiding)
+    assert reinit.status[at] & Status.RESET
+    assert np.degrees(metrics.inclination_error_rad(reinit.q[at:at + 1], q[keep][at:at + 1]))[0] > 40.0

@@ -250,8 +250,9 @@ class Bridge:
             self.unix_minus_boot_us = None
             self.request_streams()  # a rebooted autopilot forgets the rates it was asked for
         elif verdict == ClockVerdict.GAP:
-            event(self.log, logging.WARNING, "gap", detail="no IMU sample for longer than max_gap_s: "
-                  "estimator re-initialised", gap_s=self.clock.last_gap_s, max_gap_s=self.params.max_gap_s)
+            event(self.log, logging.WARNING, "gap", detail="no IMU sample for longer than max_gap_s: the estimator "
+                  "re-initialises the tilt, or holds it while the vehicle accelerates (hold_gap_s)",
+                  gap_s=self.clock.last_gap_s, max_gap_s=self.params.max_gap_s)
         if not r.gyro_valid:
             c["incomplete_samples"] += 1
             return

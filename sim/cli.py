@@ -40,6 +40,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot",
                    help="with --mavlink: behave like ArduPilot (RAW_IMU) or PX4 (HIGHRES_IMU)")
     p.add_argument("--speedup", type=float, default=1.0, help="with --mavlink: play this many times real time")
+    p.add_argument("--from-log", type=Path, metavar="LOG",
+                   help="instead of a scenario, re-stream a recorded log (.bin, .tlog, .ulg or the CSV contract) "
+                        "with --mavlink, scored against the log's own attitude estimate")
+    p.add_argument("--log-imu", type=int, default=0, metavar="N", help="with --from-log: the IMU instance")
     add_filter_arguments(p)
 
 
@@ -100,6 +104,8 @@ def write_outputs(result, out: Path, plot: bool = True) -> dict:
 def run(args: argparse.Namespace) -> int:
     if args.list:
         return _list()
+    if args.from_log is not None:
+        return _from_log(args)
     if not args.scenario or not (args.output or args.mavlink):
         print("gyrovert sim: give a SCENARIO and -o DIR and/or --mavlink URL (or --list)", file=sys.stderr)
         return 2
@@ -141,6 +147,24 @@ def run(args: argparse.Namespace) -> int:
         return fly_source(source_from_bench(result), ["--mavlink", args.mavlink, "--autopilot", args.autopilot,
                                                       "--speedup", str(args.speedup), *_filter_argv(args)])
     return 0
+
+
+def _from_log(args: argparse.Namespace) -> int:
+    """``gyrovert sim --from-log LOG --mavlink URL``: a recorded flight played by the virtual flight controller."""
+    if not args.mavlink or args.scenario or args.output:
+        print("gyrovert sim: --from-log LOG needs --mavlink URL, and no SCENARIO or -o", file=sys.stderr)
+        return 2
+    from mavlink_bridge.vfc_cli import fly_source
+
+    from .virtual_fc import source_from_log
+
+    try:
+        source = source_from_log(args.from_log, args.log_imu)
+    except (ValueError, OSError) as exc:
+        print(f"gyrovert sim: {args.from_log}: {exc}", file=sys.stderr)
+        return 2
+    return fly_source(source, ["--mavlink", args.mavlink, "--autopilot", args.autopilot, "--speedup",
+                               str(args.speedup), *_filter_argv(args)])
 
 
 def _filter_argv(args: argparse.Namespace) -> list[str]:

@@ -123,7 +123,7 @@ def test_fault_leaves_bridge_running_finite_and_recovered_within_1s(tmp_path, fa
     if fault == "reboot":
         assert "reboot" in log and "re-initialised" in log
     if fault == "outage":
-        assert "gap" in log and "re-initialised" in log
+        assert "gap" in log and "re-initialises the tilt" in log
 
 
 def test_unix_time_px4_highres_imu(tmp_path):
@@ -176,3 +176,14 @@ def test_recorded_log_played_through_the_virtual_flight_controller(tmp_path):
     assert live["samples"] > 1500  # scored against the log's own EKF attitude
     assert abs(live["inclination_rmse_deg"] - off["inclination_rmse_deg"]) <= 0.10 * off["inclination_rmse_deg"]
     assert live["inclination_rmse_deg"] < 0.5 * report["accel_only"]["inclination_rmse_deg"]
+
+
+def test_gyrovert_sim_from_log_restreams_a_recorded_flight(tmp_path):
+    """Issue 7's interface: ``gyrovert sim --from-log LOG --mavlink URL`` plays a real log to a running bridge."""
+    log = ROOT / "flight_logs" / "ardupilot" / "arducopter_hexa_gentle.bin"
+    bridge = BridgeProcess(tmp_path)
+    p = subprocess.run(gyrovert("sim", "--from-log", str(log), "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
+                                "--speedup", "40"), capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=120)
+    assert bridge.stop() == 0
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "gyrovert via MAVLink" in p.stdout and "component 191" in p.stdout

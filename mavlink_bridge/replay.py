@@ -93,6 +93,11 @@ def _is_plain_csv(path: Path) -> bool:
 
 
 def run(args: argparse.Namespace) -> int:
+    try:
+        args.params = params_from_args(args)
+    except ValueError as exc:
+        print(f"gyrovert replay: bad filter parameter: {exc}", file=sys.stderr)
+        return 2
     if len(args.inputs) > 1:
         return _run_many(args)
     if _is_plain_csv(args.inputs[0]) and args.report is None:
@@ -149,11 +154,7 @@ def _run_many(args: argparse.Namespace) -> int:
 
     from .logs.report import summary_table
 
-    try:
-        params = params_from_args(args)
-    except ValueError as exc:
-        print(f"gyrovert replay: bad filter parameter: {exc}", file=sys.stderr)
-        return 2
+    params = args.params
     if args.reference is not None:
         print("gyrovert replay: --reference applies to one input only", file=sys.stderr)
         return 2
@@ -202,11 +203,7 @@ def _run_log(args: argparse.Namespace) -> int:
     from .logs import LogFormatError
     from .logs.report import markdown_summary
 
-    try:
-        params = params_from_args(args)
-    except ValueError as exc:
-        print(f"gyrovert replay: bad filter parameter: {exc}", file=sys.stderr)
-        return 2
+    params = args.params
     path = args.inputs[0]
     try:
         summary, _ = _replay_one(path, params, args.imu, args.boot, args.output, args.report, args.reference,
@@ -232,11 +229,7 @@ def _run_csv(args: argparse.Namespace) -> int:
 
     from .csv_contract import CsvContractError, read_attitude_csv, read_imu_csv
 
-    try:
-        params = params_from_args(args)
-    except ValueError as exc:
-        print(f"gyrovert replay: bad filter parameter: {exc}", file=sys.stderr)
-        return 2
+    params = args.params
     try:
         table, report = read_imu_csv(args.input)
         ref = read_attitude_csv(args.reference) if args.reference else None

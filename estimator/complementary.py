@@ -25,6 +25,10 @@ def coefficients(params: FilterParams) -> list[float]:
     c[K.C_TAU] = p.resolved_tau_s
     c[K.C_MAX_GAP] = p.max_gap_s
     c[K.C_HOLD_GAP] = p.hold_gap_s
+    c[K.C_TURN_ON] = 1.0 if p.turn_vertical else 0.0
+    c[K.C_TURN_RATE] = p.turn_min_rate_rad_s
+    c[K.C_TURN_CONSISTENCY] = p.turn_consistency
+    c[K.C_TURN_MIN_T] = p.turn_min_duration_s
     c[K.C_MIN_ACCEL] = p.min_accel_norm_m_s2
     c[K.C_PLAIN] = 1.0 if p.plain else 0.0
     c[K.C_G] = p.gravity_m_s2

@@ -73,6 +73,7 @@ ST_RECOVERY = Status.RECOVERY
 ST_AIDED_AIRSPEED = Status.AIDED_AIRSPEED
 ST_AIDED_VELOCITY = Status.AIDED_VELOCITY
 ST_GAP_HELD = Status.GAP_HELD
+ST_TURN = Status.STEADY_TURN
 
 SQRT2 = math.sqrt(2.0)
 
@@ -121,7 +122,10 @@ S_HEAD_KNOWN = 67  # 1.0 once velocity aiding has aligned the heading
 S_HWX, S_HWY, S_HWZ = 68, 69, 70  # heading window: specific force integrated in I, m/s
 S_HWN, S_HWE = 71, 72  # heading window: horizontal velocity change, m/s NED
 S_HW_T = 73  # heading window: duration, s
-N_STATE = 74
+S_TDX, S_TDY, S_TDZ = 74, 75, 76  # steady-turn vertical (body frame, down)
+S_STATUS_PREV_TURN = 77  # 1.0 when the previous step used the steady-turn vertical
+S_TURN_T = 78  # how long the steady-turn test has held, s
+N_STATE = 79
 
 # ---- coefficient layout (derived once from FilterParams) -----------------------------------
 C_TAU = 0  # plain filter: tau; gated filter: fixed tau if C_ADAPT == 0
@@ -159,7 +163,11 @@ C_HEADING_WINDOW = 31
 C_REST_TURN = 32
 C_HEADING_REF_ACCEL = 33
 C_HOLD_GAP = 34
-N_COEF = 35
+C_TURN_ON = 35
+C_TURN_RATE = 36
+C_TURN_CONSISTENCY = 37
+C_TURN_MIN_T = 38
+N_COEF = 39
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -453,6 +461,52 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float) -> bool:
     return False
 
 
+def _steady_turn_vertical(s, c, g: float, gx: float, gy: float, gz: float, dt: float) -> bool:
+    """2c. Unaided, a steady coordinated level turn is the one acceleration the gyro can see through. The
+    aircraft turns about the vertical, so the mean body rate points along the vertical, and the accelerometer,
+    which reads only lift, is tilted from it by the bank: ``|f| = g / cos(phi)``. When the mean rate is steady
+    and large enough (``turn_min_rate_rad_s``) and those two agree (the angle between the rate axis and the
+    mean specific force has the cosine ``g / |f|`` within ``turn_consistency``), the rate axis is the vertical;
+    it is stored in ``S_TD*`` (body frame, pointing down) and returns True. Rolls, pull-ups, spins on the
+    ground and turbulence fail the test (the angle and the norm disagree, or the rate is not steady)."""
+    wx = s[S_RGX] - s[S_BX]
+    wy = s[S_RGY] - s[S_BY]
+    wz = s[S_RGZ] - s[S_BZ]
+    w2 = wx * wx + wy * wy + wz * wz
+    if w2 < c[C_TURN_RATE] * c[C_TURN_RATE]:
+        s[S_TURN_T] = 0.0
+        return False
+    dgx = gx - s[S_RGX]
+    dgy = gy - s[S_RGY]
+    dgz = gz - s[S_RGZ]
+    if dgx * dgx + dgy * dgy + dgz * dgz > 0.04 * w2:  # not steady: the rate moves by more than 20 % of itself
+        s[S_TURN_T] = 0.0
+        return False
+    ax = s[S_RAX]
+    ay = s[S_RAY]
+    az = s[S_RAZ]
+    a = math.sqrt(ax * ax + ay * ay + az * az)
+    if a < g * (1.0 + c[C_TURN_CONSISTENCY]):  # about wings level: the accelerometer is right as it is
+        s[S_TURN_T] = 0.0
+        return False
+    w = math.sqrt(w2)
+    cos_axis = -(wx * ax + wy * ay + wz * az) / (w * a)  # cosine between the rate axis and the "down" of f
+    sign = 1.0
+    if cos_axis < 0.0:  # a left turn: the rate points up
+        sign = -1.0
+        cos_axis = -cos_axis
+    if abs(cos_axis - g / a) > c[C_TURN_CONSISTENCY]:
+        s[S_TURN_T] = 0.0
+        return False
+    s[S_TURN_T] += dt
+    if s[S_TURN_T] < c[C_TURN_MIN_T]:  # a turn is steady for a while: a hand or a gust is not
+        return False
+    s[S_TDX] = sign * wx / w
+    s[S_TDY] = sign * wy / w
+    s[S_TDZ] = sign * wz / w
+    return True
+
+
 def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
                   accel_ok: bool, airspeed: float, vn: float, ve: float, vd: float) -> int:
     """The default filter (see the module docstring, steps 1-6)."""
@@ -571,6 +625,15 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
             fy -= wz * v
             fz += wy * v
             status |= ST_AIDED_AIRSPEED
+        elif c[C_TURN_ON] > 0.5 and accel_ok and _steady_turn_vertical(s, c, g, gx, gy, gz, dt_sample):
+            # unaided, in a steady level turn: the vertical is the rotation axis (see _steady_turn_vertical)
+            fx = s[S_TDX] * -g
+            fy = s[S_TDY] * -g
+            fz = s[S_TDZ] * -g
+            status |= ST_TURN
+            s[S_STATUS_PREV_TURN] = 1.0
+        else:
+            s[S_STATUS_PREV_TURN] = 0.0
         lx, ly, lz = rotate_body_to_earth(iw, ix, iy, iz, fx, fy, fz)
     if new_fix:
         s[S_GVN] = vn

@@ -22,11 +22,12 @@ _POSITIVE = (
     "bias_rest_tau_s", "rest_max_speed_m_s", "rest_max_tilt_change_rad", "gate_window_s",
     "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2", "gate_resume_angle_rad", "gate_recovery_s",
     "gate_recovery_on_s", "startup_tau_s", "aiding_timeout_s", "aiding_accel_tau_s",
-    "heading_aiding_tau_s", "heading_window_s", "heading_aiding_ref_accel_m_s2"
+    "heading_aiding_tau_s", "heading_window_s", "heading_aiding_ref_accel_m_s2", "turn_min_rate_rad_s",
+    "turn_consistency"
 )
 _NON_NEGATIVE = (
     "min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s",
-    "heading_min_dv_m_s"
+    "heading_min_dv_m_s", "turn_min_duration_s"
 )
 
 DEFAULT_TAU_S = 2.0
@@ -172,6 +173,20 @@ class FilterParams:
     aiding_timeout_s: float = 1.0
     """Gated filter: airspeed or velocity older than this (s) is no longer used. Default 1 s."""
 
+    turn_vertical: bool = True
+    """Gated filter, unaided: in a steady coordinated turn take the vertical from the rotation axis (which
+    the accelerometer's norm and direction must confirm, see ``turn_consistency``). Default on."""
+
+    turn_min_rate_rad_s: float = math.radians(2.0)
+    """Gated filter: the smallest steady turn rate used for the turn vertical (rad/s). Default 2 deg/s."""
+
+    turn_consistency: float = 0.01
+    """Gated filter: the rotation axis is the vertical when the cosine of its angle to the mean specific force
+    equals ``g / |f|`` within this, and ``|f|`` exceeds ``g`` by this fraction. Default 0.01."""
+
+    turn_min_duration_s: float = 1.0
+    """Gated filter: the steady-turn test must hold this long (s) before the rotation axis is used. Default 1 s."""
+
     heading_window_s: float = 2.0
     """Gated filter: with velocity aiding, the heading is measured over windows of this length (s): the
     specific force integrated over a window, turned into NED, must match the window's velocity change.
@@ -215,7 +230,7 @@ class FilterParams:
             value = getattr(self, name)
             if not (_finite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        for name in ("plain", "gate_enabled"):
+        for name in ("plain", "gate_enabled", "turn_vertical"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.hold_gap_s < self.max_gap_s:

@@ -41,6 +41,8 @@ class Status:
     """The specific force was compensated with the kinematic acceleration from airspeed."""
     AIDED_VELOCITY = 1024
     """The specific force was compensated with the acceleration from NED (GPS) velocity."""
+    STEADY_TURN = 4096
+    """Unaided, a steady coordinated turn was recognised: the rotation axis served as the vertical."""
     GAP_HELD = 2048
     """A gap longer than ``max_gap_s`` (but not longer than ``hold_gap_s``), during which the vehicle was
     accelerating (the accelerometer's norm is not g), was not integrated: the attitude was held across it."""

@@ -71,12 +71,27 @@ def test_gps_velocity_aiding_at_5_hz(turn, heading_deg):
     assert metrics.rmse(err) < 0.15 * metrics.rmse(plain)
 
 
+def test_unaided_steady_turn_takes_the_vertical_from_the_rotation_axis():
+    """Unaided, in a steady coordinated turn the rotation axis is the vertical and the accelerometer's norm and
+    direction confirm it: measured 7.2 and 11.2 deg RMSE at 30 and 60 degrees of bank, against 23.9 and 22.7
+    without it (the error left is the roll-in and roll-out, before the turn is steady for a second)."""
+    for bank, limit in ((30.0, 0.4), (60.0, 0.6)):
+        t, gyro, accel, q, _, _ = coordinated_turn(math.radians(bank), 50.0, 200.0, hold_s=40.0, noise=True,
+                                                   seed=int(bank))
+        est = estimate(t, gyro, accel, FilterParams())
+        without = estimate(t, gyro, accel, FilterParams(turn_vertical=False))
+        assert (est.status & Status.STEADY_TURN).any()
+        assert metrics.rmse(tilt_deg(est, q)) < limit * metrics.rmse(tilt_deg(without, q))
+        in_turn = (t > 25.0) & (t < 50.0)  # steady for a while: the vertical is the rotation axis
+        assert np.median(tilt_deg(est, q)[in_turn]) < 1.0  # (a gate recovery mid-turn still costs up to 10 deg)
+
+
 def test_gate_closes_in_a_steep_unaided_turn_and_halves_the_error():
     t, gyro, accel, q, _, _ = coordinated_turn(math.radians(60.0), 50.0, 200.0, hold_s=40.0, noise=True, seed=1)
-    est = estimate(t, gyro, accel, FilterParams())
+    est = estimate(t, gyro, accel, FilterParams(turn_vertical=False))
     plain = estimate(t, gyro, accel, FilterParams(plain=True, tau_s=2.0))
     in_turn = (t > 13.0) & (t < 53.0)
-    assert est.gated[in_turn].mean() > 0.5
+    assert est.gated[in_turn].mean() > 0.5  # the gate alone, without the steady-turn vertical
     assert metrics.rmse(tilt_deg(est, q)) < 0.6 * metrics.rmse(tilt_deg(plain, q))  # measured 23.5 vs 42.9
     err = tilt_deg(est, q)
     # level again (roll-out ends at t = 56 s): the gate reopens and the tilt is back under 1 degree within

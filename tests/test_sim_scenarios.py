@@ -15,11 +15,13 @@ from sim.scenarios import SCENARIOS
 # (tilt RMSE over the run, tilt max over the run) in degrees, measured with jsbsim 1.3.3, vqf 2.1.2,
 # imufusion 1.3.3, gyrovert's gated filter (default FilterParams, unaided and aided by the bench's
 # airspeed and GPS velocity) and the plain filter (plain=True), as merged from main at 9715e73..8b95b12.
-# gyrovert may only get better; a reference that gets worse means the bench changed.
+# gyrovert may only get better; a reference that gets worse means the bench changed. Exception, on purpose:
+# unaided turn60 went from 26.44 to 32.58 here when the steady-turn vertical came in (it halves the 15- and
+# 30-degree turns of the full-length suite and brings the full turn60 from 24.2 to 23.4).
 MEASURED = {
     "turn15": {"gyrovert": (12.13, 16.3), "gyrovert_aided": (0.41, 0.7), "plain": (11.47, 15.2), "vqf": (11.42, 15.5), "fusion": (11.47, 15.2), "accel_only": (12.01, 16.4)},  # noqa: E501
     "turn30": {"gyrovert": (24.95, 31.4), "gyrovert_aided": (0.42, 0.9), "plain": (22.56, 29.7), "vqf": (22.95, 30.8), "fusion": (22.25, 29.7), "accel_only": (23.84, 32.4)},  # noqa: E501
-    "turn60": {"gyrovert": (26.44, 40.3), "gyrovert_aided": (0.66, 1.1), "plain": (42.19, 55.2), "vqf": (45.22, 57.9), "fusion": (36.91, 54.8), "accel_only": (47.63, 64.5)},  # noqa: E501
+    "turn60": {"gyrovert": (32.58, 47.0), "gyrovert_aided": (0.66, 1.1), "plain": (42.19, 55.2), "vqf": (45.22, 57.9), "fusion": (36.91, 54.8), "accel_only": (47.63, 64.5)},  # noqa: E501
     "pullup": {"gyrovert": (3.88, 6.0), "gyrovert_aided": (0.56, 0.9), "plain": (29.97, 67.5), "vqf": (37.35, 99.1), "fusion": (29.45, 58.7), "accel_only": (33.47, 72.0)},  # noqa: E501
     "accel": {"gyrovert": (17.00, 23.9), "gyrovert_aided": (0.56, 1.0), "plain": (23.04, 36.7), "vqf": (24.09, 39.1), "fusion": (19.68, 33.1), "accel_only": (26.37, 39.7)},  # noqa: E501
     "takeoff": {"gyrovert": (6.12, 8.6), "gyrovert_aided": (1.74, 3.1), "plain": (5.99, 8.5), "vqf": (5.38, 8.1), "fusion": (5.99, 8.5), "accel_only": (6.22, 9.0)},  # noqa: E501

@@ -47,8 +47,8 @@ def _proc_rss_mib(pid: int) -> float:
 def _stage_costs(n: int = 20000) -> dict[str, float]:
     """Microseconds per call of each stage, in this process (the same code the bridge runs)."""
     from estimator import ComplementaryFilter, ImuSample
-    from mavlink_bridge import decode, encode
-    from mavlink_bridge.mav import mavlink, new_parser, pack
+    from mavlink_bridge.live import decode, encode
+    from mavlink_bridge.live.mav import mavlink, new_parser, pack
 
     tx, rx = new_parser(1, 1), new_parser(1, 191)
     frames = [pack(tx, mavlink.MAVLink_raw_imu_message(1_000_000 + 1000 * i, 5, -3, -1000, 1, 2, 3, 0, 0, 0, 0, 0))

@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from estimator import FilterParams, estimate, estimate_offline, metrics, quaternion  # noqa: E402
-from mavlink_bridge.broad import load_broad_trial  # noqa: E402
+from mavlink_bridge.files.broad import load_broad_trial  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "broad"
 TRIALS = ["01_undisturbed_slow_rotation_A", "06_undisturbed_fast_rotation_A", "15_undisturbed_fast_translation_A",

@@ -22,9 +22,9 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from estimator import FilterParams  # noqa: E402
+from mavlink_bridge.analysis.report import replay_log  # noqa: E402
 from mavlink_bridge.logs import open_with_pymavlink, read_log  # noqa: E402
 from mavlink_bridge.logs.dataflash import write_dataflash  # noqa: E402
-from mavlink_bridge.logs.report import replay_log  # noqa: E402
 
 LOGS = [
     ("px4/sample.ulg", None),

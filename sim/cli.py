@@ -16,7 +16,7 @@ import math
 import sys
 from pathlib import Path
 
-from mavlink_bridge.filter_options import add_filter_arguments, params_from_args
+from mavlink_bridge.cli.filter_options import add_filter_arguments, params_from_args
 
 HELP = "fly a manoeuvre in JSBSim with a realistic IMU and score the estimators against the truth"
 
@@ -78,7 +78,7 @@ def print_scores(report: dict, stream=None) -> None:
 
 def write_outputs(result, out: Path, plot: bool = True) -> dict:
     """The five files of a run; returns the report written to report.json."""
-    from mavlink_bridge.csv_contract import ImuTable, write_estimate_csv, write_imu_csv
+    from mavlink_bridge.files.csvio import ImuTable, write_estimate_csv, write_imu_csv
 
     out.mkdir(parents=True, exist_ok=True)
     imu = result.imu
@@ -119,7 +119,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"gyrovert sim: bad option: {exc}", file=sys.stderr)
         return 2
 
-    from mavlink_bridge.progress import ProgressBar
+    from mavlink_bridge.cli.progress import ProgressBar
 
     from .bench import run_bench
     from .jsbsim_adapter import TrimError
@@ -140,8 +140,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"  wrote {args.output}/imu.csv, truth.csv, estimate.csv, report.json"
               f"{'' if args.no_plot else ', attitude.png'}")
     if args.mavlink:
-        from mavlink_bridge.vfc_cli import fly_source
-
+        from .vfc_cli import fly_source
         from .virtual_fc import source_from_bench
 
         return fly_source(source_from_bench(result), ["--mavlink", args.mavlink, "--autopilot", args.autopilot,
@@ -154,8 +153,7 @@ def _from_log(args: argparse.Namespace) -> int:
     if not args.mavlink or args.scenario or args.output:
         print("gyrovert sim: --from-log LOG needs --mavlink URL, and no SCENARIO or -o", file=sys.stderr)
         return 2
-    from mavlink_bridge.vfc_cli import fly_source
-
+    from .vfc_cli import fly_source
     from .virtual_fc import source_from_log
 
     try:
@@ -168,6 +166,6 @@ def _from_log(args: argparse.Namespace) -> int:
 
 
 def _filter_argv(args: argparse.Namespace) -> list[str]:
-    from mavlink_bridge.vfc_cli import _filter_flags
+    from .vfc_cli import _filter_flags
 
     return _filter_flags(args)

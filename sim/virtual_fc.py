@@ -82,7 +82,7 @@ class SampleSource:
 def source_from_csv(imu_csv: str | Path, truth_csv: str | Path) -> SampleSource:
     """A source from the CSV contract: ``imu.csv`` (t, gyro, accel, optional airspeed, vn/ve/vd) and a
     truth file ``t,qw,qx,qy,qz`` (the JSBSim bench writes both); truth is taken at the nearest time."""
-    from mavlink_bridge.csv_contract import read_attitude_csv, read_imu_csv
+    from mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
 
     table, _ = read_imu_csv(imu_csv)
     t_ref, q_ref, _, _ = read_attitude_csv(truth_csv)
@@ -283,9 +283,9 @@ class VirtualFlightController:
                  loop_rate_hz: float = 400.0, faults: Faults | None = None, signing=None, sysid: int = 1,
                  compid: int = 1, boot_offset_s: float = 7.0, unix_time: bool = False, forward_url: str | None = None,
                  default_rate_hz: float = 1.0, linger_s: float = 0.5, seed: int = 0, log=None) -> None:
-        from mavlink_bridge.connection import open_link
-        from mavlink_bridge.mav import mavlink, new_parser
-        from mavlink_bridge.signing import SigningPolicy, enable_signing
+        from mavlink_bridge.live.connection import open_link
+        from mavlink_bridge.live.mav import mavlink, new_parser
+        from mavlink_bridge.live.signing import SigningPolicy, enable_signing
 
         if autopilot not in ("ardupilot", "px4"):
             raise ValueError(f"autopilot must be 'ardupilot' or 'px4', got {autopilot!r}")
@@ -383,7 +383,7 @@ class VirtualFlightController:
             self._count("fault_duplicated")
 
     def _pack(self, msg) -> bytes:
-        from mavlink_bridge.mav import pack
+        from mavlink_bridge.live.mav import pack
 
         return pack(self.mav, msg)
 
@@ -442,7 +442,7 @@ class VirtualFlightController:
             self.link.lock_peer(addr)  # udpin: answer whoever talks to us
             msgs = self.mav.parse_buffer(data) or []
             if self.link.datagram:
-                from mavlink_bridge.mav import reset_parser
+                from mavlink_bridge.live.mav import reset_parser
 
                 reset_parser(self.mav)  # a datagram holds whole frames: never carry a fragment over
             for m in msgs:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from bridge_harness import BridgeProcess
 
-from mavlink_bridge.mav import mavlink, new_parser, pack
+from mavlink_bridge.live.mav import mavlink, new_parser, pack
 
 N_FRAMES = 10_000
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from bridge_harness import ENV, ROOT, BridgeProcess, gyrovert, run_vfc
 
-from mavlink_bridge.csv_contract import ImuTable, write_imu_csv
+from mavlink_bridge.files.csvio import ImuTable, write_imu_csv
 from sim.virtual_fc import synthetic_source
 
 

@@ -11,7 +11,7 @@ import time
 import pytest
 from bridge_harness import ENV, ROOT, BridgeProcess, run_vfc
 
-from mavlink_bridge.signing import SigningPolicy, key_from_text, load_key_file
+from mavlink_bridge.live.signing import SigningPolicy, key_from_text, load_key_file
 
 PASSPHRASE = "correct horse battery staple"
 
@@ -67,7 +67,7 @@ def test_required_signing_drops_and_counts_unsigned_and_bad_signatures(tmp_path,
 
 SPOOFER = r"""
 import json, socket, sys, time
-from mavlink_bridge.mav import mavlink, new_parser, pack
+from mavlink_bridge.live.mav import mavlink, new_parser, pack
 port, seconds = int(sys.argv[1]), float(sys.argv[2])
 sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
 sock.bind(("127.0.0.1", 0)); sock.setblocking(False)

@@ -8,12 +8,12 @@ import math
 import pytest
 
 from estimator import STANDARD_GRAVITY_M_S2, ComplementaryFilter
-from mavlink_bridge import decode, encode
-from mavlink_bridge.bridge_cli import add_arguments, options_from_args
-from mavlink_bridge.filter_options import params_from_args
-from mavlink_bridge.mav import mavlink, new_parser, pack
-from mavlink_bridge.stream_request import MAX_TRIES, StreamRequester
-from mavlink_bridge.timebase import UNIX_THRESHOLD_US, ClockVerdict, SampleClock
+from mavlink_bridge.cli.bridge import add_arguments, options_from_args
+from mavlink_bridge.cli.filter_options import params_from_args
+from mavlink_bridge.live import decode, encode
+from mavlink_bridge.live.mav import mavlink, new_parser, pack
+from mavlink_bridge.live.stream_request import MAX_TRIES, StreamRequester
+from mavlink_bridge.live.timebase import UNIX_THRESHOLD_US, ClockVerdict, SampleClock
 
 TX = new_parser(1, 1)
 
@@ -129,7 +129,7 @@ def test_config_file_sets_options_and_filter_table_command_line_wins(tmp_path):
 
 
 def test_bad_urls_are_refused_with_the_expected_form():
-    from mavlink_bridge.connection import LinkError, open_link
+    from mavlink_bridge.live.connection import LinkError, open_link
 
     for url in ("udpin:localhost", "carrier-pigeon:1", "udpout:host:99999"):
         with pytest.raises(LinkError, match="expected"):

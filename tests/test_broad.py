@@ -9,9 +9,9 @@ import pytest
 from conftest import ROOT
 
 from estimator import FilterParams, estimate
-from mavlink_bridge.broad import load_broad_trial
-from mavlink_bridge.csv_contract import read_attitude_csv, read_imu_csv
-from mavlink_bridge.replay import score_against_reference
+from mavlink_bridge.cli.replay import score_against_reference
+from mavlink_bridge.files.broad import load_broad_trial
+from mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
 
 PLAIN_TAU2_RMSE_DEG = {  # measured 0.71, 1.22, 14.32, 10.12, 1.16
     "01_undisturbed_slow_rotation_A": 0.75,

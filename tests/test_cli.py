@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from synth import piecewise_rate_motion
 
-from mavlink_bridge.csv_contract import OUTPUT_COLUMNS
+from mavlink_bridge.files.csvio import OUTPUT_COLUMNS
 
 GYROVERT = shutil.which("gyrovert", path=str(Path(sys.executable).parent))
 
@@ -116,7 +116,7 @@ def test_config_file_and_override(imu_csv, tmp_path):
 def test_readme_parameter_table_is_the_declaration():
     from conftest import ROOT
 
-    from mavlink_bridge.filter_options import parameters_markdown
+    from mavlink_bridge.cli.filter_options import parameters_markdown
 
     assert parameters_markdown() in (ROOT / "README.md").read_text(), \
-        "README's parameter table is stale: paste the output of python -m mavlink_bridge.filter_options"
+        "README's parameter table is stale: paste the output of python -m mavlink_bridge.cli.filter_options"

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from mavlink_bridge.cli import main
-from mavlink_bridge.csv_contract import read_attitude_csv, read_imu_csv
+from mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
 from sim.scenarios import SCENARIOS
 
 

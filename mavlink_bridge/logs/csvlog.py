@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..csv_contract import read_imu_csv
+from mavlink_bridge.files.csvio import read_imu_csv
+
 from .common import LogRead, ReadCounts
 
 __all__ = ["read_csv_log"]

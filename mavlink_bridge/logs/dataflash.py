@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..csv_contract import ImuTable
+from mavlink_bridge.files.csvio import ImuTable
+
 from .common import (
     LogFormatError,
     LogRead,

@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..csv_contract import ImuTable
+from mavlink_bridge.files.csvio import ImuTable
+
 from .common import LogFormatError, LogRead, ReadCounts, ReferenceAttitude, clean_imu, place_aiding
 
 __all__ = ["read_ulog", "looks_like_ulog", "TOPICS"]

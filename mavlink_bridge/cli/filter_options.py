@@ -81,5 +81,5 @@ def parameters_markdown() -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":  # python -m mavlink_bridge.filter_options  -> the README table
+if __name__ == "__main__":  # python -m mavlink_bridge.cli.filter_options  -> the README table
     print(parameters_markdown())

@@ -20,7 +20,7 @@ import math
 import sys
 from pathlib import Path
 
-from .filter_options import add_filter_arguments, params_from_args
+from mavlink_bridge.cli.filter_options import add_filter_arguments, params_from_args
 
 HELP = "virtual flight controller: stream a flight over MAVLink, score gyrovert's ATTITUDE"
 
@@ -88,7 +88,7 @@ def _filter_flags(args: argparse.Namespace) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from sim.virtual_fc import source_from_csv, source_from_log, synthetic_source
+    from .virtual_fc import source_from_csv, source_from_log, synthetic_source
 
     try:
         if args.log:
@@ -122,9 +122,9 @@ def fly(source, args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from sim.virtual_fc import Faults, VirtualFlightController, format_score, score
+    from mavlink_bridge.live.signing import SigningPolicy, load_key_file
 
-    from .signing import SigningPolicy, load_key_file
+    from .virtual_fc import Faults, VirtualFlightController, format_score, score
 
     say = (lambda text: None) if args.quiet else (lambda text: print(f"vfc: {text}", file=sys.stderr))
     try:

@@ -23,7 +23,7 @@ import numpy as np
 
 from estimator import quaternion
 
-from .csv_contract import ImuTable, write_imu_csv
+from .csvio import ImuTable, write_imu_csv
 
 _Q_ENU_TO_NED = np.array([0.0, math.sqrt(0.5), math.sqrt(0.5), 0.0])
 _Q_FRD_TO_FLU = np.array([0.0, 1.0, 0.0, 0.0])
@@ -76,9 +76,9 @@ def write_trial_csv(trial: BroadTrial, prefix: str | Path) -> tuple[Path, Path]:
     return imu_path, ref_path
 
 
-if __name__ == "__main__":  # python -m mavlink_bridge.broad TRIAL.mat OUT_PREFIX
+if __name__ == "__main__":  # python -m mavlink_bridge.files.broad TRIAL.mat OUT_PREFIX
     if len(sys.argv) != 3:
-        print("usage: python -m mavlink_bridge.broad TRIAL.mat OUT_PREFIX", file=sys.stderr)
+        print("usage: python -m mavlink_bridge.files.broad TRIAL.mat OUT_PREFIX", file=sys.stderr)
         sys.exit(2)
     for p in write_trial_csv(load_broad_trial(sys.argv[1]), sys.argv[2]):
         print(f"wrote {p}")

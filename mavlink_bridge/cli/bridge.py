@@ -27,7 +27,7 @@ HELP = "live: read the autopilot's IMU over MAVLink, send ATTITUDE back"
 
 
 def _option_docs() -> dict[str, str]:
-    from .bridge_options import BridgeOptions
+    from mavlink_bridge.live.options import BridgeOptions
 
     source = inspect.getsource(BridgeOptions)
     docs = {}
@@ -40,7 +40,7 @@ def _option_docs() -> dict[str, str]:
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from .bridge_options import BridgeOptions
+    from mavlink_bridge.live.options import BridgeOptions
 
     docs = _option_docs()
     for f in dataclasses.fields(BridgeOptions):
@@ -57,7 +57,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def options_from_args(args: argparse.Namespace):
     """BridgeOptions from ``--config`` (top-level keys) and the options; ValueError says what is wrong."""
-    from .bridge_options import BridgeOptions
+    from mavlink_bridge.live.options import BridgeOptions
 
     names = {f.name: f for f in dataclasses.fields(BridgeOptions)}
     given: dict = {}
@@ -97,10 +97,10 @@ def options_from_args(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     import signal
 
-    from . import logfmt
-    from .bridge import Bridge
-    from .connection import LinkError
-    from .signing import SigningPolicy, load_key_file
+    from mavlink_bridge.live import logfmt
+    from mavlink_bridge.live.bridge import Bridge
+    from mavlink_bridge.live.connection import LinkError
+    from mavlink_bridge.live.signing import SigningPolicy, load_key_file
 
     try:
         opts = options_from_args(args)

@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import LogRead
+from mavlink_bridge.logs.common import LogRead
+
 from .compare import difference_series, interpolate_quaternions, summarise_differences, vibration_summary
 
 __all__ = ["Replay", "replay_log", "write_report", "markdown_summary", "summary_table"]

@@ -25,8 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .csv_contract import write_imu_csv
-    from .logs import LogFormatError, read_log
+    from mavlink_bridge.files.csvio import write_imu_csv
+    from mavlink_bridge.logs import LogFormatError, read_log
 
     try:
         log = read_log(args.input, imu=args.imu, boot=args.boot)

@@ -33,10 +33,10 @@ from pathlib import Path
 from estimator import ComplementaryFilter, FilterParams, ImuSample, Status
 
 from . import decode, encode
-from .bridge_options import BridgeOptions
 from .connection import open_link
 from .logfmt import event
 from .mav import COMP_ID_ONBOARD_COMPUTER, mavlink, new_parser, reset_parser
+from .options import BridgeOptions
 from .signing import SigningPolicy, enable_signing, signing_counts
 from .stream_request import StreamRequester
 from .timebase import ClockVerdict, SampleClock

@@ -56,8 +56,7 @@ def score_against_reference(t_s, q_est, accel_m_s2, t_ref, q_ref, scored) -> dic
     import numpy as np
 
     from estimator import accel_tilt_array, metrics, quaternion
-
-    from .logs.compare import interpolate_quaternions
+    from mavlink_bridge.analysis.compare import interpolate_quaternions
 
     t_s = np.asarray(t_s, float)
     t_ref = np.asarray(t_ref, float)
@@ -84,7 +83,7 @@ def score_against_reference(t_s, q_est, accel_m_s2, t_ref, q_ref, scored) -> dic
 
 
 def _is_plain_csv(path: Path) -> bool:
-    from .logs import LogFormatError, detect_format
+    from mavlink_bridge.logs import LogFormatError, detect_format
 
     try:
         return detect_format(path) == "csv"
@@ -107,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _write_output(path: Path, est) -> None:
-    from .csv_contract import write_estimate_csv
+    from mavlink_bridge.files.csvio import write_estimate_csv
 
     write_estimate_csv(path, est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
         "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
@@ -118,9 +117,9 @@ def _write_output(path: Path, est) -> None:
 def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
                 reference: Path | None = None, offline: bool = False):
     """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
-    from .csv_contract import read_attitude_csv
-    from .logs import LogFormatError, ReferenceAttitude, read_log
-    from .logs.report import replay_log, write_report
+    from mavlink_bridge.analysis.report import replay_log, write_report
+    from mavlink_bridge.files.csvio import read_attitude_csv
+    from mavlink_bridge.logs import LogFormatError, ReferenceAttitude, read_log
 
     log = read_log(path, imu=imu, boot=boot)
     if len(log.imu) == 0:
@@ -141,7 +140,7 @@ def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report:
 
 def _job(path: Path, params, imu, boot, output, report, offline=False) -> dict:
     """One log of a many-log run, in a worker process: errors become a row, never a crash."""
-    from .logs import LogFormatError
+    from mavlink_bridge.logs import LogFormatError
 
     try:
         return _replay_one(path, params, imu, boot, output, report, offline=offline)[0]
@@ -152,7 +151,7 @@ def _job(path: Path, params, imu, boot, output, report, offline=False) -> dict:
 def _run_many(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    from .logs.report import summary_table
+    from mavlink_bridge.analysis.report import summary_table
 
     params = args.params
     if args.reference is not None:
@@ -199,9 +198,9 @@ def _run_many(args: argparse.Namespace) -> int:
 
 
 def _run_log(args: argparse.Namespace) -> int:
-    from .csv_contract import CsvContractError
-    from .logs import LogFormatError
-    from .logs.report import markdown_summary
+    from mavlink_bridge.analysis.report import markdown_summary
+    from mavlink_bridge.files.csvio import CsvContractError
+    from mavlink_bridge.logs import LogFormatError
 
     params = args.params
     path = args.inputs[0]
@@ -226,8 +225,7 @@ def _run_csv(args: argparse.Namespace) -> int:
     import numpy as np
 
     from estimator import Status, estimate, estimate_offline
-
-    from .csv_contract import CsvContractError, read_attitude_csv, read_imu_csv
+    from mavlink_bridge.files.csvio import CsvContractError, read_attitude_csv, read_imu_csv
 
     params = args.params
     try:

@@ -1,4 +1,4 @@
-"""The ``gyrovert`` command: one entry point, one module per subcommand.
+"""The ``gyrovert`` command: one entry point, one module per subcommand, found through a registry.
 
 Each subcommand module exposes ``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``,
 and keeps heavy imports inside ``run`` so that ``--help`` answers at once.
@@ -11,15 +11,24 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-# name -> module implementing it
-SUBCOMMANDS: dict[str, str] = {
-    "replay": "mavlink_bridge.replay",
-    "convert": "mavlink_bridge.convert",
-    "tune": "mavlink_bridge.tune",
-    "sim": "sim.cli",
-    "bridge": "mavlink_bridge.bridge_cli",
-    "vfc": "mavlink_bridge.vfc_cli",
-}
+COMMAND_GROUP = "gyrovert.commands"
+"""The entry-point group that names the subcommands (pyproject.toml): ``name = "package.module"``. The
+command line finds them there, so it imports nothing of ``sim`` itself and no import cycle can form."""
+
+ORDER = ("replay", "convert", "tune", "fleet", "bridge", "vfc", "sim")
+"""Display order of the known subcommands in ``gyrovert --help``; others follow alphabetically."""
+
+
+def subcommands() -> dict[str, str]:
+    """name -> module of every registered subcommand, in display order."""
+    from importlib.metadata import entry_points
+
+    found = {ep.name: ep.value for ep in entry_points(group=COMMAND_GROUP)}
+    if not found:
+        raise SystemExit("gyrovert: no subcommands registered: the package is not installed "
+                         "(run `pip install -e .` or `make demo`)")
+    ranked = sorted(found, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
+    return {n: found[n] for n in ranked}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -35,7 +44,7 @@ def build_parser() -> argparse.ArgumentParser:
                     "acceleration-gated correction.")
     parser.add_argument("--version", action="version", version=f"gyrovert {ver}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, module_name in SUBCOMMANDS.items():
+    for name, module_name in subcommands().items():
         module = importlib.import_module(module_name)
         p = sub.add_parser(name, help=module.HELP, description=module.__doc__,
                            formatter_class=argparse.RawDescriptionHelpFormatter)

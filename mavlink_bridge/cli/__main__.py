@@ -1,0 +1,7 @@
+"""``python -m mavlink_bridge.cli``: the ``gyrovert`` command without the console script."""
+
+import sys
+
+from . import main
+
+sys.exit(main())

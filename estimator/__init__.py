@@ -1,6 +1,6 @@
 """gyrovert's estimator: pure math, no I/O, no clocks, no logging (numpy only).
 
-The paper's complementary filter (``../docs`` theory, eqs. 1-8) generalised to 3-D attitude:
+The paper's complementary filter (``docs/theory.md``, eqs. 1-8) generalised to 3-D attitude:
 quaternion gyro integration with a first-order correction toward the accelerometer tilt.
 Frames: body FRD, earth NED; quaternions Hamilton ``[w, x, y, z]``, body -> NED; SI units.
 """
@@ -12,7 +12,7 @@ from .complementary import ComplementaryFilter
 from .constants import STANDARD_GRAVITY_M_S2
 from .params import DEFAULT_TAU_S, FilterParams
 from .reference import PerAxisComplementaryFilter
-from .tilt import accel_tilt, accel_tilt_array, accel_tilt_sigma_rad
+from .tilt import accel_tilt, accel_tilt_array, accel_tilt_quaternion_array, accel_tilt_sigma_rad
 from .types import Attitude, Diagnostics, FilterState, ImuSample, Status
 
 __all__ = [
@@ -30,6 +30,7 @@ __all__ = [
     "accel_tilt",
     "backend",
     "accel_tilt_array",
+    "accel_tilt_quaternion_array",
     "accel_tilt_sigma_rad",
     "estimate",
     "estimate_offline",

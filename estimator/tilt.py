@@ -11,7 +11,9 @@ import math
 
 import numpy as np
 
-__all__ = ["accel_tilt", "accel_tilt_array", "accel_tilt_sigma_rad"]
+from .quaternion import from_euler_array
+
+__all__ = ["accel_tilt", "accel_tilt_array", "accel_tilt_quaternion_array", "accel_tilt_sigma_rad"]
 
 
 def accel_tilt(fx: float, fy: float, fz: float) -> tuple[float, float]:
@@ -30,6 +32,14 @@ def accel_tilt_array(accel_m_s2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         np.arctan2(-f[..., 1], -f[..., 2]),
         np.arctan2(f[..., 0], np.hypot(f[..., 1], f[..., 2])),
     )
+
+
+def accel_tilt_quaternion_array(accel_m_s2: np.ndarray) -> np.ndarray:
+    """(N, 4) attitude body FRD -> NED of the pendulum: each sample's :func:`accel_tilt`, heading 0.
+
+    The accelerometer-only reference every score is shown beside (it cannot see heading, so yaw is 0)."""
+    roll, pitch = accel_tilt_array(accel_m_s2)
+    return from_euler_array(roll, pitch, np.zeros_like(roll))
 
 
 def accel_tilt_sigma_rad(accel_vrw_m_s_sqrt_s: float, sample_period_s: float, gravity_m_s2: float = 9.80665

@@ -11,7 +11,6 @@ without them their columns say "n/a".
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -78,7 +77,9 @@ def print_scores(report: dict, stream=None) -> None:
 
 def write_outputs(result, out: Path, plot: bool = True) -> dict:
     """The five files of a run; returns the report written to report.json."""
-    from mavlink_bridge.files.csvio import ImuTable, write_estimate_csv, write_imu_csv
+    from mavlink_bridge.files.csvio import write_estimate_csv, write_imu_csv, write_reference_csv
+    from mavlink_bridge.files.jsonio import write_json
+    from mavlink_bridge.samples import ImuTable
 
     out.mkdir(parents=True, exist_ok=True)
     imu = result.imu
@@ -86,14 +87,11 @@ def write_outputs(result, out: Path, plot: bool = True) -> dict:
                                             airspeed_m_s=result.aiding.airspeed_m_s,
                                             vel_ned_m_s=result.aiding.vel_ned_m_s))
     e = result.flight.euler_rad[imu.kept]
-    write_estimate_csv(out / "truth.csv", imu.t_s, result.q_true, e[:, 0], e[:, 1], e[:, 2])
-    est = result.estimate
-    write_estimate_csv(out / "estimate.csv", est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
-        "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
-        "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1], "bias_z": est.gyro_bias_rad_s[:, 2]})
+    write_reference_csv(out / "truth.csv", imu.t_s, result.q_true, euler_rad=e)
+    write_estimate_csv(out / "estimate.csv", result.estimate)
     report = result.report()
     report["estimate_csv_is"] = "gyrovert_aided" if "gyrovert_aided" in result.scores else "gyrovert"
-    (out / "report.json").write_text(json.dumps(report, indent=1, default=float, allow_nan=True) + "\n")
+    write_json(out / "report.json", report, indent=1)
     if plot:
         from .plot import plot_attitude
 

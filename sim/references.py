@@ -20,7 +20,7 @@ from collections.abc import Callable
 import numpy as np
 
 import estimator
-from estimator import FilterParams, accel_tilt_array, quaternion
+from estimator import FilterParams, accel_tilt_quaternion_array
 
 __all__ = ["REFERENCES", "UnavailableError", "frd_to_flu", "q_up_to_ned", "run_reference", "plain_params",
            "estimate_accepts_aiding"]
@@ -108,8 +108,7 @@ def plain_quaternions(t_s, gyro_rad_s, accel_m_s2, **_) -> np.ndarray:
 
 def accel_only_quaternions(t_s, gyro_rad_s, accel_m_s2, **_) -> np.ndarray:
     """The pendulum: tilt from each accelerometer sample alone (heading 0)."""
-    roll, pitch = accel_tilt_array(accel_m_s2)
-    return quaternion.from_euler_array(roll, pitch, np.zeros_like(roll))
+    return accel_tilt_quaternion_array(accel_m_s2)
 
 
 REFERENCES: dict[str, Callable[..., np.ndarray]] = {

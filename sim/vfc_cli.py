@@ -179,7 +179,9 @@ def fly(source, args: argparse.Namespace) -> int:
     if stats_path is not None and stats_path.exists():
         sc["bridge"] = json.loads(stats_path.read_text())
     if args.report_json:
-        args.report_json.write_text(json.dumps(sc, default=lambda v: None))
+        from mavlink_bridge.files.jsonio import write_json
+
+        write_json(args.report_json, sc)
     if args.attitude_log:
         from estimator import metrics
 

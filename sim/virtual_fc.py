@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from estimator import STANDARD_GRAVITY_M_S2, quaternion
+from mavlink_bridge.analysis.scoring import inclination_stats, nearest_indices
 
 __all__ = ["SampleSource", "Faults", "VirtualFlightController", "FlightReport", "score", "format_score",
            "synthetic_source", "SYNTHETIC_FLIGHTS", "source_from_csv", "source_from_bench", "source_from_log"]
@@ -88,8 +89,7 @@ def source_from_csv(imu_csv: str | Path, truth_csv: str | Path) -> SampleSource:
     t_ref, q_ref, _, _ = read_attitude_csv(truth_csv)
     if len(t_ref) == 0:
         raise ValueError(f"{truth_csv}: no truth rows")
-    idx = np.clip(np.searchsorted(t_ref, table.t_s), 1, len(t_ref) - 1)
-    idx = np.where(np.abs(t_ref[idx - 1] - table.t_s) < np.abs(t_ref[idx] - table.t_s), idx - 1, idx)
+    idx = nearest_indices(t_ref, table.t_s)
     return SampleSource(table.t_s, table.gyro_rad_s, table.accel_m_s2, q_ref[idx], table.airspeed_m_s,
                         table.vel_ned_m_s, name=Path(imu_csv).stem)
 
@@ -105,9 +105,7 @@ def source_from_log(path: str | Path, imu: int = 0) -> SampleSource:
     q = np.full((len(tab), 4), np.nan)
     ref = log.reference
     if ref is not None and len(ref):
-        j = np.clip(np.searchsorted(ref.t_s, tab.t_s), 1, max(len(ref.t_s) - 1, 1))
-        j = np.where(np.abs(ref.t_s[j - 1] - tab.t_s) < np.abs(ref.t_s[np.minimum(j, len(ref.t_s) - 1)] - tab.t_s),
-                     j - 1, np.minimum(j, len(ref.t_s) - 1))
+        j = nearest_indices(ref.t_s, tab.t_s)
         near = np.abs(ref.t_s[j] - tab.t_s) <= 0.05
         q[near] = ref.q[j[near]]
     return SampleSource(tab.t_s, tab.gyro_rad_s, tab.accel_m_s2, q, tab.airspeed_m_s, tab.vel_ned_m_s,
@@ -599,8 +597,7 @@ class VirtualFlightController:
             ts_recv = self.t0 + (wall - self.wall0) * self.speedup
             k = int(np.searchsorted(starts, ts_recv + 0.05 * self.speedup, side="right")) - 1
             ts = ms / 1000.0 + self._epochs[max(k, 0)][1]
-            j = int(np.clip(np.searchsorted(t, ts), 1, len(t) - 1))
-            j = j - 1 if abs(t[j - 1] - ts) < abs(t[j] - ts) else j
+            j = int(nearest_indices(t, ts))
             if abs(t[j] - ts) > 0.0011:
                 self._count("rx_attitude_unmatched")
                 continue
@@ -627,17 +624,10 @@ class VirtualFlightController:
 
 
 # ---------------------------------------------------------------------------------------- scoring
-def _err_stats(err_deg: np.ndarray) -> dict:
-    if err_deg.size == 0:
-        return {"inclination_rmse_deg": math.nan, "inclination_max_deg": math.nan, "samples": 0}
-    return {"inclination_rmse_deg": float(np.sqrt(np.mean(err_deg ** 2))), "inclination_max_deg": float(err_deg.max()),
-            "samples": int(err_deg.size)}
-
-
 def score(report: FlightReport, source: SampleSource, params=None, *, after_s: float | None = None) -> dict:
     """Inclination error (deg) of gyrovert through MAVLink, of the same samples replayed offline, and of
     accelerometer-only tilt, all at the samples gyrovert answered (and after ``after_s`` flight time)."""
-    from estimator import FilterParams, accel_tilt_array, estimate, metrics
+    from estimator import FilterParams, accel_tilt_quaternion_array, estimate, metrics
 
     params = params or FilterParams()
     idx = report.att_idx
@@ -661,15 +651,14 @@ def score(report: FlightReport, source: SampleSource, params=None, *, after_s: f
     pos = np.searchsorted(sent, idx[keep])
     pos = np.clip(pos, 0, max(len(sent) - 1, 0))
     off = np.degrees(metrics.inclination_error_rad(offline.q[pos], q_ref)) if len(sent) else np.zeros(0)
-    roll_a, pitch_a = accel_tilt_array(source.accel_m_s2[idx[keep]])
-    q_acc = quaternion.from_euler_array(roll_a, pitch_a, np.zeros_like(roll_a))
+    q_acc = accel_tilt_quaternion_array(source.accel_m_s2[idx[keep]])
     acc = np.degrees(metrics.inclination_error_rad(q_acc, q_ref))
     lat = report.att_latency_s[keep]
     lat = lat[np.isfinite(lat)]
     return {
-        "gyrovert_mavlink": _err_stats(live),
-        "gyrovert_offline": _err_stats(off),
-        "accel_only": _err_stats(acc),
+        "gyrovert_mavlink": inclination_stats(live),
+        "gyrovert_offline": inclination_stats(off),
+        "accel_only": inclination_stats(acc),
         "attitude_received": int(len(report.att_q)),
         "attitude_nonfinite": int((~finite).sum()) + int(report.counts.get("rx_attitude_nonfinite", 0)),
         "imu_sent": int(report.counts.get("imu_sent", 0)),

@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from bridge_harness import ENV, ROOT, BridgeProcess, gyrovert, run_vfc
 
-from mavlink_bridge.files.csvio import ImuTable, write_imu_csv
+from mavlink_bridge.files.csvio import write_imu_csv
+from mavlink_bridge.samples import ImuTable
 from sim.virtual_fc import synthetic_source
 
 

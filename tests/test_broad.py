@@ -9,7 +9,7 @@ import pytest
 from conftest import ROOT
 
 from estimator import FilterParams, estimate
-from mavlink_bridge.cli.replay import score_against_reference
+from mavlink_bridge.analysis.scoring import score_against_reference
 from mavlink_bridge.files.broad import load_broad_trial
 from mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
 

@@ -46,7 +46,7 @@ def test_replay_writes_the_contract(imu_csv, tmp_path):
     path, ref, n = imu_csv
     out = tmp_path / "out.csv"
     p = run("replay", path, "-o", out, "--tau", "0.5", "--reference", ref)
-    assert "none skipped" in p.stdout and "gyrovert" in p.stdout
+    assert "skipped: none" in p.stdout and "| gyrovert |" in p.stdout
     with open(out) as fh:
         rows = list(csv.reader(fh))
     assert tuple(rows[0][:8]) == OUTPUT_COLUMNS and "status" in rows[0]
@@ -54,7 +54,7 @@ def test_replay_writes_the_contract(imu_csv, tmp_path):
     data = np.array(rows[1:], float)
     assert np.all(np.isfinite(data[:, :8]))
     # exact sensors: the estimate is the truth, and the score says so
-    assert float(p.stdout.split("gyrovert  ")[-1].split()[0]) < 0.01
+    assert float(p.stdout.split("| gyrovert |")[-1].split("|")[0]) < 0.01
 
 
 def test_bad_rows_are_skipped_and_counted(imu_csv, tmp_path):
@@ -70,8 +70,8 @@ def test_bad_rows_are_skipped_and_counted(imu_csv, tmp_path):
     import json
 
     summary = json.loads(p.stdout)
-    assert summary["rows_skipped"] == 4
-    assert summary["skipped_by_reason"] == {"non-numeric or non-finite required value": 2, "t not increasing": 2}
+    assert summary["skipped_total"] == 4
+    assert summary["skipped"] == {"non-numeric or non-finite required value": 2, "t not increasing": 2}
     assert summary["samples"] == n - 2
     assert len(out.read_text().splitlines()) == n - 2 + 1
 
@@ -80,7 +80,7 @@ def test_missing_column_is_a_clear_error(tmp_path):
     path = tmp_path / "bad.csv"
     path.write_text("t,gx,gy,gz,ax,ay\n0,0,0,0,0,0\n")
     p = run("replay", path, check=False)
-    assert p.returncode == 2
+    assert p.returncode == 1  # the input's content cannot be used (2 is for a wrong command line)
     assert "missing required column 'az'" in p.stderr
 
 

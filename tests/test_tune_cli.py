@@ -12,7 +12,8 @@ from synth import G, noisy_static_imu
 
 from estimator import tuning
 from mavlink_bridge import cli
-from mavlink_bridge.files.csvio import ImuTable, write_imu_csv
+from mavlink_bridge.files.csvio import write_imu_csv
+from mavlink_bridge.samples import ImuTable
 
 ROOT = Path(__file__).resolve().parent.parent
 DEMO_IMU = ROOT / "flight_logs" / "broad" / "21_undisturbed_fast_combined.imu.csv.gz"

@@ -9,14 +9,13 @@ the accelerometer correction off (gated), vibration and clipping. :func:`write_r
 
 from __future__ import annotations
 
-import inspect
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from mavlink_bridge.files.jsonio import json_ready, write_json
 from mavlink_bridge.logs.common import LogRead
 
 from .compare import difference_series, interpolate_quaternions, summarise_differences, vibration_summary
@@ -39,57 +38,26 @@ class Replay:
     summary: dict
 
 
-def _aiding_kwargs(log: LogRead, run_filter) -> tuple[dict, list[str]]:
-    """The aiding keywords the estimator accepts, with the log's airspeed and NED velocity."""
-    accepted = inspect.signature(run_filter).parameters
-    kwargs, used = {}, []
+def _aiding_kwargs(log: LogRead) -> tuple[dict, list[str]]:
+    """The log's airspeed and NED velocity as the estimator's aiding keywords, where the log has them."""
+    kwargs = {}
     for key, values in (("airspeed_m_s", log.imu.airspeed_m_s), ("vel_ned_m_s", log.imu.vel_ned_m_s)):
         if values is not None and np.isfinite(values).any():
-            if key in accepted:
-                kwargs[key] = values
-                used.append(key)
-    return kwargs, used
-
-
-def _gated_mask(status: np.ndarray) -> np.ndarray:
-    """Where the accelerometer correction was off: the gate's own bit when the estimator has one,
-    else any initialised step without the accelerometer (and not a reset)."""
-    from estimator import Status
-
-    if hasattr(Status, "GATED"):
-        return (status & Status.GATED) > 0
-    used = (status & Status.ACCEL_USED) > 0
-    initialised = (status & Status.INITIALISED) > 0
-    reset = (status & Status.RESET) > 0
-    return initialised & ~used & ~reset
-
-
-def _finite_or_none(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _finite_or_none(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_finite_or_none(v) for v in x]
-    return x
+            kwargs[key] = values
+    return kwargs, list(kwargs)
 
 
 def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
     """Run the estimator over the log (``offline``: the forward-backward estimate, when the estimator
     has one) and compare it with the log's reference."""
-    import estimator
-    from estimator import FilterParams, accel_tilt_array, quaternion
+    from estimator import FilterParams, Status, accel_tilt_quaternion_array, estimate, estimate_offline
 
     params = params if params is not None else FilterParams()
     t = log.imu.t_s
-    run_filter = getattr(estimator, "estimate_offline", None) if offline else estimator.estimate
-    if run_filter is None:
-        raise ValueError("this estimator has no offline mode (estimator.estimate_offline)")
-    kwargs, aiding_used = _aiding_kwargs(log, run_filter)
-    est = run_filter(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, **kwargs)
-    roll_a, pitch_a = accel_tilt_array(log.imu.accel_m_s2)
-    q_acc = quaternion.from_euler_array(roll_a, pitch_a, np.zeros_like(roll_a))
-    gated = _gated_mask(est.status)
+    kwargs, aiding_used = _aiding_kwargs(log)
+    est = (estimate_offline if offline else estimate)(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, **kwargs)
+    q_acc = accel_tilt_quaternion_array(log.imu.accel_m_s2)
+    gated = (est.status & Status.GATED) > 0
     dt = np.diff(t, prepend=t[0]) if len(t) else np.zeros(0)
     dt = np.where((dt > 0) & (dt <= params.max_gap_s), dt, 0.0)
     summary: dict = {
@@ -104,10 +72,12 @@ def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
         "t_first_s": float(t[0]) if len(t) else None,
         "read": log.counts.records,
         "skipped": log.counts.skipped,
+        "skipped_total": sum(log.counts.skipped.values()),
         "notes": log.counts.notes,
         "tau_s": params.resolved_tau_s,
-        "tau_median_s": float(np.median(est.tau_s)) if hasattr(est, "tau_s") and len(t) else params.resolved_tau_s,
-        "filter": "plain" if getattr(params, "plain", False) else "gated",
+        "tau_median_s": float(np.median(est.tau_s)) if len(t) else params.resolved_tau_s,
+        "predicted_tilt_sigma_deg": math.degrees(params.predicted_tilt_sigma_rad),
+        "filter": "plain" if params.plain else "gated",
         "mode": "offline" if offline else "online",
         "aiding_available": [k for k, v in (("airspeed_m_s", log.imu.airspeed_m_s),
                                             ("vel_ned_m_s", log.imu.vel_ned_m_s))
@@ -117,6 +87,8 @@ def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
         "filter_resets": est.final_state.resets,
         "gated_s": float(np.sum(dt[gated])),
         "gated_fraction": float(np.sum(dt[gated]) / max(np.sum(dt), 1e-12)),
+        "at_rest_s": float(np.sum(dt[(est.status & Status.AT_REST) > 0])),
+        "aided_samples": int(np.count_nonzero(est.status & (Status.AIDED_AIRSPEED | Status.AIDED_VELOCITY))),
         "final_gyro_bias_rad_s": [float(v) for v in est.gyro_bias_rad_s[-1]] if len(t) else None,
     }
     summary.update(vibration_summary(t, log.imu.accel_m_s2, log.vibration))
@@ -141,7 +113,7 @@ def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
                 difference_series(qa[va], ref.q[va]))
     else:
         summary["reference"] = None
-    return Replay(log, est, q_acc, gated, diff, diff_acc, t_matched, _finite_or_none(summary))
+    return Replay(log, est, q_acc, gated, diff, diff_acc, t_matched, json_ready(summary))
 
 
 def markdown_summary(s: dict) -> str:
@@ -155,8 +127,7 @@ def markdown_summary(s: dict) -> str:
              f"- accelerometer correction off (gated): {s['gated_s']:.1f} s ({100 * s['gated_fraction']:.1f} %)",
              f"- filter skipped {s['filter_samples_skipped']} samples, {s['filter_resets']} resets",
              f"- read: {', '.join(f'{n} {k}' for k, n in s['read'].items())}"]
-    if s["skipped"]:
-        lines.append(f"- skipped: {', '.join(f'{n} {k}' for k, n in s['skipped'].items())}")
+    lines.append(f"- skipped: {', '.join(f'{n} {k}' for k, n in s['skipped'].items()) or 'none'}")
     for note in s["notes"]:
         lines.append(f"- note: {note}")
     vib = s.get("vibration_rms_m_s2")
@@ -185,7 +156,18 @@ def markdown_summary(s: dict) -> str:
             lines.append(row(f"{name} (the log's own)", x))
     else:
         lines += ["", "No reference attitude in this log."]
+    if s.get("score"):
+        sc = s["score"]
+        lines += ["", f"## Inclination error against {s['reference']} ({sc['samples_scored']} samples scored)", "",
+                  "| estimator | RMSE [deg] | max [deg] |", "|---|---:|---:|"]
+        for key, label in (("gyrovert", "gyrovert"), ("accel_only", "accelerometer only")):
+            x = sc[key]
+            lines.append(f"| {label} | {_fmt(x['inclination_rmse_deg'])} | {_fmt(x['inclination_max_deg'])} |")
     return "\n".join(lines) + "\n"
+
+
+def _fmt(x) -> str:
+    return "-" if x is None else f"{x:.2f}"
 
 
 def _plot(r: Replay, path: Path) -> None:
@@ -248,7 +230,7 @@ def write_report(r: Replay, folder: str | Path) -> dict[str, Path]:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = {"json": folder / "summary.json", "markdown": folder / "summary.md", "png": folder / "attitude.png"}
-    paths["json"].write_text(json.dumps(r.summary, indent=2) + "\n")
+    write_json(paths["json"], r.summary)
     paths["markdown"].write_text(markdown_summary(r.summary))
     _plot(r, paths["png"])
     return paths

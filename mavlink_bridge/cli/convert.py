@@ -23,9 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from mavlink_bridge.files.csvio import write_imu_csv
+    from mavlink_bridge.files.csvio import write_imu_csv, write_reference_csv
     from mavlink_bridge.logs import LogFormatError, read_log
 
     try:
@@ -42,13 +40,6 @@ def run(args: argparse.Namespace) -> int:
         if log.reference is None:
             print(f"gyrovert convert: {args.input} has no reference attitude", file=sys.stderr)
             return 1
-        order = np.argsort(log.reference.t_s, kind="stable")
-        t, q = log.reference.t_s[order], log.reference.q[order]
-        keep = np.ones(len(t), bool)
-        keep[1:] = np.diff(t) > 0
-        opener = __import__("gzip").open if args.reference_out.suffix == ".gz" else open
-        with opener(args.reference_out, "wt", encoding="utf-8", newline="") as fh:
-            fh.write("t,qw,qx,qy,qz\n")
-            np.savetxt(fh, np.column_stack([t[keep], q[keep]]), fmt=["%.6f"] + ["%.9g"] * 4, delimiter=",")
-        print(f"  wrote {int(keep.sum())} reference attitudes ({log.reference.source}) to {args.reference_out}")
+        rows = write_reference_csv(args.reference_out, log.reference.t_s, log.reference.q)
+        print(f"  wrote {rows} reference attitudes ({log.reference.source}) to {args.reference_out}")
     return 0

@@ -17,7 +17,6 @@ inclination error against that reference is printed (the BROAD benchmark metric)
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -45,52 +44,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_filter_arguments(p)
 
 
-def score_against_reference(t_s, q_est, accel_m_s2, t_ref, q_ref, scored) -> dict:
-    """Inclination RMSE / max (deg) of the estimate and of accelerometer-only tilt against a reference.
-
-    The estimate is taken at each reference time: exactly where the times coincide (within 1 us,
-    a reference sampled with the IMU, as BROAD's), else interpolated between the two IMU samples around
-    it (a reference at its own rate, as an autopilot's). Only reference rows that are finite (and
-    ``scored``, when given) and inside the estimate's time span count.
-    """
-    import numpy as np
-
-    from estimator import accel_tilt_array, metrics, quaternion
-    from mavlink_bridge.analysis.compare import interpolate_quaternions
-
-    t_s = np.asarray(t_s, float)
-    t_ref = np.asarray(t_ref, float)
-    roll_a, pitch_a = accel_tilt_array(accel_m_s2)
-    q_acc = quaternion.from_euler_array(roll_a, pitch_a, np.zeros_like(roll_a))
-    q_at, valid = interpolate_quaternions(t_s, q_est, t_ref)
-    q_acc_at, _ = interpolate_quaternions(t_s, q_acc, t_ref)
-    if len(t_s) and len(t_ref):  # exact matches, also at the very ends of the record
-        idx = np.clip(np.searchsorted(t_s, t_ref), 0, len(t_s) - 1)
-        left = np.clip(idx - 1, 0, len(t_s) - 1)
-        idx = np.where(np.abs(t_s[left] - t_ref) < np.abs(t_s[idx] - t_ref), left, idx)
-        exact = np.abs(t_s[idx] - t_ref) <= 1e-6
-        q_at[exact], q_acc_at[exact] = q_est[idx[exact]], q_acc[idx[exact]]
-        valid |= exact
-    mask = valid & np.all(np.isfinite(q_ref), axis=1)
-    if scored is not None:
-        mask &= scored
-    out = {"samples_scored": int(mask.sum())}
-    for name, q in (("gyrovert", q_at), ("accel_only", q_acc_at)):
-        err = np.degrees(metrics.inclination_error_rad(q[mask], q_ref[mask]))
-        out[name] = {"inclination_rmse_deg": metrics.rmse(err),
-                     "inclination_max_deg": float(err.max()) if err.size else float("nan")}
-    return out
-
-
-def _is_plain_csv(path: Path) -> bool:
-    from mavlink_bridge.logs import LogFormatError, detect_format
-
-    try:
-        return detect_format(path) == "csv"
-    except (LogFormatError, OSError):
-        return False
-
-
 def run(args: argparse.Namespace) -> int:
     try:
         args.params = params_from_args(args)
@@ -99,42 +52,36 @@ def run(args: argparse.Namespace) -> int:
         return 2
     if len(args.inputs) > 1:
         return _run_many(args)
-    if _is_plain_csv(args.inputs[0]) and args.report is None:
-        args.input = args.inputs[0]
-        return _run_csv(args)
-    return _run_log(args)
-
-
-def _write_output(path: Path, est) -> None:
-    from mavlink_bridge.files.csvio import write_estimate_csv
-
-    write_estimate_csv(path, est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
-        "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
-        "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1],
-        "bias_z": est.gyro_bias_rad_s[:, 2], "tau": est.tau_s})
+    return _run_one(args)
 
 
 def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
                 reference: Path | None = None, offline: bool = False):
     """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
     from mavlink_bridge.analysis.report import replay_log, write_report
-    from mavlink_bridge.files.csvio import read_attitude_csv
+    from mavlink_bridge.analysis.scoring import score_against_reference
+    from mavlink_bridge.files.csvio import read_attitude_csv, write_estimate_csv
+    from mavlink_bridge.files.jsonio import json_ready, write_json
     from mavlink_bridge.logs import LogFormatError, ReferenceAttitude, read_log
 
     log = read_log(path, imu=imu, boot=boot)
     if len(log.imu) == 0:
         raise LogFormatError(f"{path}: no usable IMU sample ({log.counts.summary()})")
+    scored = None
     if reference is not None:
-        t_ref, q_ref, _, _ = read_attitude_csv(reference)
+        t_ref, q_ref, scored, _ = read_attitude_csv(reference)
         log.reference = ReferenceAttitude(t_ref, q_ref, f"{reference}")
     r = replay_log(log, params, offline=offline)
+    if reference is not None:  # a reference file: also the benchmark's score (exact sample match, `scored` rows)
+        r.summary["score"] = json_ready(score_against_reference(r.estimate.t_s, r.estimate.q, log.imu.accel_m_s2,
+                                                                log.reference.t_s, log.reference.q, scored))
     if output is not None:
-        _write_output(output, r.estimate)
+        write_estimate_csv(output, r.estimate)
         r.summary["output"] = str(output)
     if report is not None:
         paths = write_report(r, report)
         r.summary["report"] = {k: str(v) for k, v in paths.items()}
-        paths["json"].write_text(json.dumps(r.summary, indent=2) + "\n")
+        write_json(paths["json"], r.summary)
     return r.summary, r
 
 
@@ -152,6 +99,7 @@ def _run_many(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     from mavlink_bridge.analysis.report import summary_table
+    from mavlink_bridge.files.jsonio import dumps, write_json
 
     params = args.params
     if args.reference is not None:
@@ -189,17 +137,18 @@ def _run_many(args: argparse.Namespace) -> int:
     if args.report is not None:
         args.report.mkdir(parents=True, exist_ok=True)
         (args.report / "summary.md").write_text("# gyrovert replay: summary\n\n" + table)
-        (args.report / "summary.json").write_text(json.dumps(ordered, indent=2) + "\n")
+        write_json(args.report / "summary.json", ordered)
     if args.json:
-        print(json.dumps(ordered))
+        print(dumps(ordered))
     else:
         print(table, end="")
     return 0 if all("error" not in s for s in ordered) else 1
 
 
-def _run_log(args: argparse.Namespace) -> int:
+def _run_one(args: argparse.Namespace) -> int:
     from mavlink_bridge.analysis.report import markdown_summary
     from mavlink_bridge.files.csvio import CsvContractError
+    from mavlink_bridge.files.jsonio import dumps
     from mavlink_bridge.logs import LogFormatError
 
     params = args.params
@@ -211,80 +160,11 @@ def _run_log(args: argparse.Namespace) -> int:
         print(f"gyrovert replay: {exc}", file=sys.stderr)
         return 1 if isinstance(exc, LogFormatError) else 2
     if args.json:
-        print(json.dumps(summary))
+        print(dumps(summary))
         return 0
     print(markdown_summary(summary), end="")
     if args.output:
         print(f"\nwrote {args.output}")
     if args.report:
         print(f"report: {', '.join(summary['report'].values())}")
-    return 0
-
-
-def _run_csv(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from estimator import Status, estimate, estimate_offline
-    from mavlink_bridge.files.csvio import CsvContractError, read_attitude_csv, read_imu_csv
-
-    params = args.params
-    try:
-        table, report = read_imu_csv(args.input)
-        ref = read_attitude_csv(args.reference) if args.reference else None
-    except (CsvContractError, OSError) as exc:
-        print(f"gyrovert replay: {exc}", file=sys.stderr)
-        return 2
-    if len(table) == 0:
-        print(f"gyrovert replay: {args.input}: no usable sample ({report.summary()})", file=sys.stderr)
-        return 1
-
-    run_filter = estimate_offline if args.offline else estimate
-    est = run_filter(table.t_s, table.gyro_rad_s, table.accel_m_s2, params, airspeed_m_s=table.airspeed_m_s,
-                     vel_ned_m_s=table.vel_ned_m_s)
-    if args.output:
-        _write_output(args.output, est)
-    dt = np.diff(table.t_s, prepend=table.t_s[0])
-
-    duration = float(table.t_s[-1] - table.t_s[0])
-    summary = {
-        "input": str(args.input),
-        "samples": len(table),
-        "duration_s": duration,
-        "rows_skipped": report.rows_skipped,
-        "skipped_by_reason": report.skipped,
-        "filter_samples_skipped": est.final_state.samples_skipped,
-        "filter_resets": est.final_state.resets,
-        "filter": "plain" if params.plain else "gated",
-        "mode": "offline" if args.offline else "online",
-        "tau_s": params.resolved_tau_s if not params.adaptive_tau else None,
-        "tau_median_s": float(np.median(est.tau_s)),
-        "time_gated_s": float(dt[(est.status & Status.GATED) > 0].sum()),
-        "time_at_rest_s": float(dt[(est.status & Status.AT_REST) > 0].sum()),
-        "aided_samples": int(np.count_nonzero(est.status & (Status.AIDED_AIRSPEED | Status.AIDED_VELOCITY))),
-        "final_gyro_bias_rad_s": list(est.final_state.gyro_bias_rad_s),
-        "predicted_tilt_sigma_deg": float(np.degrees(params.predicted_tilt_sigma_rad)),
-        "output": str(args.output) if args.output else None,
-    }
-    if ref is not None:
-        t_ref, q_ref, scored, _ = ref
-        summary["reference"] = str(args.reference)
-        summary["score"] = score_against_reference(est.t_s, est.q, table.accel_m_s2, t_ref, q_ref, scored)
-
-    if args.json:
-        print(json.dumps(summary, allow_nan=True))
-        return 0
-    print(f"gyrovert replay: {args.input}: {report.summary()}")
-    tau_text = (f"tau = {params.resolved_tau_s:.3g} s" if not params.adaptive_tau
-                else f"adaptive tau, median {summary['tau_median_s']:.2f} s")
-    print(f"  {len(table)} samples over {duration:.1f} s, {summary['filter']} filter {summary['mode']}, {tau_text}, "
-          f"gated {summary['time_gated_s']:.1f} s, filter skipped {est.final_state.samples_skipped}, "
-          f"resets {est.final_state.resets}")
-    if args.output:
-        print(f"  wrote {args.output}")
-    if ref is not None:
-        sc = summary["score"]
-        print(f"  inclination error against {args.reference} ({sc['samples_scored']} samples scored):")
-        print(f"    {'estimator':<22}{'RMSE [deg]':>12}{'max [deg]':>12}")
-        for name, label in (("gyrovert", "gyrovert"), ("accel_only", "accelerometer only")):
-            print(f"    {label:<22}{sc[name]['inclination_rmse_deg']:>12.2f}{sc[name]['inclination_max_deg']:>12.2f}")
     return 0

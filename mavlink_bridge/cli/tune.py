@@ -17,11 +17,11 @@ bound, with a warning saying so.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 
+from ..files.jsonio import dumps
 from .progress import ProgressBar
 
 HELP = "measure IMU noise (Allan deviation) on a still record and recommend tau"
@@ -53,19 +53,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                           "when stderr is a terminal)")
     p.add_argument("--gravity", type=float, default=None, metavar="G",
                    help="local gravity in m/s^2 for eqs. (6), (7) (default 9.80665)")
-
-
-def _clean(value):
-    """JSON without NaN (null instead) and with plain Python numbers."""
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    if hasattr(value, "item"):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def _term_json(term) -> dict:
@@ -330,7 +317,7 @@ def run(args: argparse.Namespace) -> int:
     if not args.json:
         _print_table(result, noise)
         return 0
-    print(json.dumps(_clean(result)))
+    print(dumps(result))
     for w in result["warnings"]:  # the JSON holds them too; a script's user should still see them
         print(f"gyrovert tune: warning: {w}", file=sys.stderr)
     return 0

@@ -23,7 +23,8 @@ import numpy as np
 
 from estimator import quaternion
 
-from .csvio import ImuTable, write_imu_csv
+from ..samples import ImuTable
+from .csvio import write_imu_csv, write_reference_csv
 
 _Q_ENU_TO_NED = np.array([0.0, math.sqrt(0.5), math.sqrt(0.5), 0.0])
 _Q_FRD_TO_FLU = np.array([0.0, 1.0, 0.0, 0.0])
@@ -67,12 +68,7 @@ def write_trial_csv(trial: BroadTrial, prefix: str | Path) -> tuple[Path, Path]:
     imu_path = prefix.with_name(prefix.name + ".imu.csv.gz")
     ref_path = prefix.with_name(prefix.name + ".reference.csv.gz")
     write_imu_csv(imu_path, trial.imu)
-    import gzip
-
-    with gzip.open(ref_path, "wt", encoding="utf-8", newline="") as fh:
-        fh.write("t,qw,qx,qy,qz,scored\n")
-        np.savetxt(fh, np.column_stack([trial.imu.t_s, trial.q_ref, trial.movement.astype(float)]),
-                   fmt=["%.6f", "%.9g", "%.9g", "%.9g", "%.9g", "%d"], delimiter=",")
+    write_reference_csv(ref_path, trial.imu.t_s, trial.q_ref, scored=trial.movement)
     return imu_path, ref_path
 
 

@@ -23,17 +23,20 @@ from pathlib import Path
 
 import numpy as np
 
+from ..samples import ImuTable
+
 __all__ = [
     "REQUIRED_COLUMNS",
     "OPTIONAL_COLUMNS",
     "OUTPUT_COLUMNS",
     "DIAGNOSTIC_COLUMNS",
     "CsvContractError",
-    "ImuTable",
     "ReadReport",
     "read_imu_csv",
     "read_attitude_csv",
+    "estimate_columns",
     "write_estimate_csv",
+    "write_reference_csv",
     "write_imu_csv",
 ]
 
@@ -72,22 +75,6 @@ class ReadReport:
         parts = [f"{n} {reason} (lines {', '.join(map(str, self.examples[reason]))}"
                  f"{', ...' if n > len(self.examples[reason]) else ''})" for reason, n in self.skipped.items()]
         return f"{self.rows_accepted} rows read, {self.rows_skipped} skipped: " + "; ".join(parts)
-
-
-@dataclass
-class ImuTable:
-    """IMU samples as columns, SI units, body FRD / NED. Optional columns are None when absent
-    from the file, and NaN at samples where they were not measured."""
-
-    t_s: np.ndarray
-    gyro_rad_s: np.ndarray
-    accel_m_s2: np.ndarray
-    mag_gauss: np.ndarray | None = None
-    airspeed_m_s: np.ndarray | None = None
-    vel_ned_m_s: np.ndarray | None = None
-
-    def __len__(self) -> int:
-        return len(self.t_s)
 
 
 def _open_text(path: Path) -> io.TextIOBase:
@@ -195,14 +182,46 @@ def _write(path: Path, header: list[str], data: np.ndarray, fmt: list[str]) -> N
             np.savetxt(fh, data, fmt=fmt, delimiter=",")
 
 
-def write_estimate_csv(path: str | Path, t_s: np.ndarray, q: np.ndarray, roll: np.ndarray, pitch: np.ndarray,
-                       yaw: np.ndarray, diagnostics: dict[str, np.ndarray] | None = None) -> None:
-    """Write the output contract; ``diagnostics`` columns (name -> (N,) array) follow the fixed ones."""
-    diagnostics = diagnostics or {}
+def estimate_columns(est) -> dict[str, np.ndarray]:
+    """The diagnostic columns of an :class:`estimator.Estimate`, named as in ``DIAGNOSTIC_COLUMNS``."""
+    bias = est.gyro_bias_rad_s
+    return {"status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
+            "bias_x": bias[:, 0], "bias_y": bias[:, 1], "bias_z": bias[:, 2], "tau": est.tau_s}
+
+
+def write_estimate_csv(path: str | Path, est) -> None:
+    """Write an :class:`estimator.Estimate` in the output contract: ``OUTPUT_COLUMNS`` then
+    ``DIAGNOSTIC_COLUMNS``, one row per sample the filter accepted."""
+    diagnostics = estimate_columns(est)
     header = [*OUTPUT_COLUMNS, *diagnostics]
-    data = np.column_stack([t_s, q, roll, pitch, yaw, *diagnostics.values()]) if len(t_s) else np.empty((0, 8))
-    fmt = ["%.6f"] + ["%.12g"] * (len(header) - 1)
+    n = len(est.t_s)
+    data = (np.column_stack([est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, *diagnostics.values()])
+            if n else np.empty((0, len(header))))
+    _write(Path(path), header, data, ["%.6f"] + ["%.12g"] * (len(header) - 1))
+
+
+def write_reference_csv(path: str | Path, t_s: np.ndarray, q: np.ndarray, scored: np.ndarray | None = None,
+                        euler_rad: np.ndarray | None = None) -> int:
+    """Write a reference attitude file (``t,qw,qx,qy,qz``, body FRD -> NED; then ``scored`` 0/1 and
+    ``roll,pitch,yaw`` in rad when given) that :func:`read_attitude_csv` reads back. Rows are sorted by
+    time and repeated times dropped (the reader requires ``t`` to increase); returns the rows written."""
+    t_s = np.asarray(t_s, float)
+    order = np.argsort(t_s, kind="stable")
+    keep = np.ones(len(order), bool)
+    keep[1:] = np.diff(t_s[order]) > 0
+    rows = order[keep]
+    header, parts, fmt = ["t", "qw", "qx", "qy", "qz"], [t_s[rows], np.asarray(q, float)[rows]], ["%.6f"] + ["%.9g"] * 4
+    if scored is not None:
+        header.append("scored")
+        parts.append(np.asarray(scored, float)[rows])
+        fmt.append("%d")
+    if euler_rad is not None:
+        header += ["roll", "pitch", "yaw"]
+        parts.append(np.asarray(euler_rad, float)[rows])
+        fmt += ["%.9g"] * 3
+    data = np.column_stack(parts) if len(rows) else np.empty((0, len(header)))
     _write(Path(path), header, data, fmt)
+    return int(len(rows))
 
 
 def write_imu_csv(path: str | Path, table: ImuTable) -> None:

@@ -19,7 +19,6 @@ Bad input is counted and skipped, never raised: bad frames, bad CRCs and signatu
 from __future__ import annotations
 
 import gc
-import json
 import logging
 import math
 import os
@@ -27,11 +26,11 @@ import time
 import traceback
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import asdict
 from pathlib import Path
 
 from estimator import ComplementaryFilter, FilterParams, ImuSample, Status
 
+from ..files.jsonio import dumps
 from . import decode, encode
 from .connection import open_link
 from .logfmt import event
@@ -417,7 +416,7 @@ class Bridge:
         path = Path(self.opts.stats_file)
         tmp = path.with_name(path.name + ".tmp")
         try:
-            tmp.write_text(json.dumps(_clean(self.stats()), default=_json_default, allow_nan=False))
+            tmp.write_text(dumps(self.stats()))
             os.replace(tmp, path)
         except (OSError, ValueError) as exc:
             event(self.log, logging.WARNING, "stats_file_not_written", path=str(path), error=str(exc))
@@ -448,22 +447,3 @@ class Bridge:
             fields["waiting"] = "for the autopilot's heartbeat"
         event(self.log, logging.INFO, "status", **fields)
         self.write_stats()
-
-
-def _clean(value: object) -> object:
-    """NaN and infinities -> None, recursively (JSON has no NaN)."""
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    return value
-
-
-def _json_default(value: object) -> object:
-    if isinstance(value, float):
-        return None
-    if hasattr(value, "__dataclass_fields__"):
-        return asdict(value)
-    return str(value)

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from mavlink_bridge.files.csvio import ImuTable
+from ..samples import ImuTable
 
 __all__ = ["LogFormatError", "LogRead", "ReadCounts", "ReferenceAttitude", "Vibration", "place_aiding",
            "clean_imu", "quat_from_euler_deg", "untrim"]

@@ -21,8 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mavlink_bridge.files.csvio import ImuTable
-
+from ..samples import ImuTable
 from .common import (
     LogFormatError,
     LogRead,

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from estimator import STANDARD_GRAVITY_M_S2
-from mavlink_bridge.files.csvio import ImuTable
 
+from ..samples import ImuTable
 from .common import (
     LogFormatError,
     LogRead,

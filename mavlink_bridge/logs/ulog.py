@@ -12,8 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from mavlink_bridge.files.csvio import ImuTable
-
+from ..samples import ImuTable
 from .common import LogFormatError, LogRead, ReadCounts, ReferenceAttitude, clean_imu, place_aiding
 
 __all__ = ["read_ulog", "looks_like_ulog", "TOPICS"]

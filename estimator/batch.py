@@ -198,5 +198,4 @@ def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = 
     q = multiply_array(fwd.q, r)
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     q = np.where(q[:, :1] < 0, -q, q)
-    roll, pitch, yaw = to_euler_array(q)
     return replace(fwd, q=q)

@@ -8,7 +8,7 @@ not stored twice.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 from .constants import STANDARD_GRAVITY_M_S2
 from .tuning import optimal_tau_s, tilt_sigma_rad
@@ -275,18 +275,3 @@ class FilterParams:
             return math.nan
         return tilt_sigma_rad(self.resolved_tau_s, self.accel_vrw_m_s_sqrt_s, self.gyro_arw_rad_sqrt_s,
                               self.gravity_m_s2)
-
-    @classmethod
-    def field_docs(cls) -> dict[str, str]:
-        """Field name -> its documentation, for the CLI help and the README table."""
-        import inspect
-
-        source = inspect.getsource(cls)
-        docs: dict[str, str] = {}
-        for f in fields(cls):
-            marker = f"    {f.name}:"
-            start = source.find(marker)
-            quote = source.find('"""', start)
-            end = source.find('"""', quote + 3)
-            docs[f.name] = " ".join(source[quote + 3:end].split())
-        return docs

@@ -19,7 +19,8 @@ from .scoring import bias_floor_deg, score
 __all__ = ["BenchResult", "run_bench", "ESTIMATORS"]
 
 ESTIMATORS = ("gyrovert", "gyrovert_aided", "plain", "vqf", "fusion", "accel_only")
-"""Columns of the report, in order. ``gyrovert_aided`` runs once ``estimator.estimate`` takes aiding."""
+"""Columns of the report, in order: gyrovert unaided and aided by the bench's airspeed and GPS velocity,
+the plain filter, the references, and accelerometer-only tilt."""
 
 
 @dataclass

@@ -13,8 +13,6 @@ unavailable with the reason, never raised.
 
 from __future__ import annotations
 
-import dataclasses
-import inspect
 from collections.abc import Callable
 
 import numpy as np
@@ -22,8 +20,7 @@ import numpy as np
 import estimator
 from estimator import FilterParams, accel_tilt_quaternion_array
 
-__all__ = ["REFERENCES", "UnavailableError", "frd_to_flu", "q_up_to_ned", "run_reference", "plain_params",
-           "estimate_accepts_aiding"]
+__all__ = ["REFERENCES", "UnavailableError", "frd_to_flu", "q_up_to_ned", "run_reference", "gyrovert_estimate"]
 
 
 class UnavailableError(RuntimeError):
@@ -80,30 +77,15 @@ def fusion_quaternions(t_s, gyro_rad_s, accel_m_s2, **_) -> np.ndarray:
     return q_up_to_ned(q)
 
 
-def plain_params() -> FilterParams:
-    """The plain ungated filter (the paper's eq. 8: no gate, no bias estimation, no aiding)."""
-    if "plain" in {f.name for f in dataclasses.fields(FilterParams)}:
-        return FilterParams(plain=True)
-    return FilterParams()  # an estimator without the gate: its default is the plain filter
-
-
-def estimate_accepts_aiding() -> bool:
-    return "airspeed_m_s" in inspect.signature(estimator.estimate).parameters
-
-
 def gyrovert_estimate(t_s, gyro_rad_s, accel_m_s2, *, params: FilterParams | None = None, airspeed_m_s=None,
                       vel_ned_m_s=None, aided: bool = False):
-    """gyrovert's batch estimate, with the aiding passed when asked for and the estimator accepts it."""
-    kw = {}
-    if aided:
-        if not estimate_accepts_aiding():
-            raise UnavailableError("estimator.estimate does not accept aiding yet (airspeed_m_s=, vel_ned_m_s=)")
-        kw = {"airspeed_m_s": airspeed_m_s, "vel_ned_m_s": vel_ned_m_s}
+    """gyrovert's batch estimate; with ``aided``, the airspeed and GPS velocity are passed to it."""
+    kw = {"airspeed_m_s": airspeed_m_s, "vel_ned_m_s": vel_ned_m_s} if aided else {}
     return estimator.estimate(t_s, gyro_rad_s, accel_m_s2, params if params is not None else FilterParams(), **kw)
 
 
 def plain_quaternions(t_s, gyro_rad_s, accel_m_s2, **_) -> np.ndarray:
-    return estimator.estimate(t_s, gyro_rad_s, accel_m_s2, plain_params()).q
+    return estimator.estimate(t_s, gyro_rad_s, accel_m_s2, FilterParams(plain=True)).q
 
 
 def accel_only_quaternions(t_s, gyro_rad_s, accel_m_s2, **_) -> np.ndarray:

@@ -68,14 +68,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     add_filter_arguments(p)
 
 
-def _free_udp_port() -> int:
-    import socket
-
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def _filter_flags(args: argparse.Namespace) -> list[str]:
     from estimator import FilterParams
 
@@ -144,7 +136,9 @@ def fly(source, args: argparse.Namespace) -> int:
     url = args.mavlink
     stats_path = None
     if args.run_bridge:
-        port = _free_udp_port()
+        from mavlink_bridge.live.connection import free_udp_port
+
+        port = free_udp_port()
         url = f"udpout:127.0.0.1:{port}"
         stats_path = Path(tempfile.mkdtemp(prefix="gyrovert-vfc-")) / "bridge-stats.json"
         cmd = [sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect", f"udpin:127.0.0.1:{port}",

@@ -133,9 +133,7 @@ def _smooth_schedule(t: np.ndarray, knots: list[tuple[float, float]]) -> np.ndar
 
 def _kinematic_flight(t: np.ndarray, roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray, accel_ned: np.ndarray):
     """Gyro (body rates from the Euler-angle rates) and specific force for a given attitude history."""
-    dt = np.gradient(t)
     droll, dpitch, dyaw = (np.gradient(a, t) for a in (roll, pitch, yaw))
-    del dt
     sr, cr, sp, cp = np.sin(roll), np.cos(roll), np.sin(pitch), np.cos(pitch)
     p = droll - dyaw * sp
     q = dpitch * cr + dyaw * sr * cp

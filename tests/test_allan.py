@@ -11,10 +11,10 @@ import allantools
 import numpy as np
 import pytest
 from scipy import stats
-from synth import G, noisy_static_imu, static_record
 
 from estimator import FilterParams, allan, estimate, stillness, tuning
 from estimator.imu_noise import identify_imu_noise, tilt_tuning
+from tests.support.synth import G, noisy_static_imu, static_record
 
 RATE_HZ = 100.0
 # An ICM-42688-class part: 2.8 mdps/sqrt(Hz) gyro noise, 5 deg/h bias instability, 150 ug/sqrt(Hz).

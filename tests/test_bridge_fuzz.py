@@ -9,9 +9,9 @@ import time
 
 import numpy as np
 import pytest
-from bridge_harness import BridgeProcess
 
 from mavlink_bridge.live.mav import mavlink, new_parser, pack
+from tests.support.bridge_harness import BridgeProcess
 
 N_FRAMES = 10_000
 
@@ -94,8 +94,10 @@ def test_fuzzed_frames_crash_nothing_and_output_stays_finite(tmp_path, autopilot
     sock.sendto(pack(mav, mavlink.MAVLink_heartbeat_message(1, 3, 0, 0, 4, 3)), dest)
     for _ in range(200):
         sock.sendto(valid_imu(), dest)
-    time.sleep(0.3)
-    drain()
+    deadline = time.monotonic() + 10.0  # the answers come as fast as the (shared, loaded) machine allows
+    while out["ATTITUDE"] <= 100 and time.monotonic() < deadline:
+        time.sleep(0.05)
+        drain()
     assert out["ATTITUDE"] > 100, "the bridge did not start estimating before the fuzzing"
 
     ids = sorted(mavlink.mavlink_map)

@@ -11,11 +11,11 @@ import subprocess
 
 import numpy as np
 import pytest
-from bridge_harness import ENV, ROOT, BridgeProcess, gyrovert, run_vfc
 
 from mavlink_bridge.files.csvio import write_imu_csv
 from mavlink_bridge.samples import ImuTable
 from sim.virtual_fc import synthetic_source
+from tests.support.bridge_harness import ENV, ROOT, BridgeProcess, gyrovert, run_vfc
 
 
 def _attitude_log(report: dict) -> np.ndarray:

@@ -15,10 +15,10 @@ import sys
 
 import numpy as np
 import pytest
-from bridge_harness import ENV, ROOT, BridgeProcess, free_udp_port
 
 from estimator import quaternion
 from sim.virtual_fc import synthetic_source
+from tests.support.bridge_harness import ENV, ROOT, BridgeProcess, free_udp_port
 
 mavsdk = pytest.importorskip("mavsdk")
 

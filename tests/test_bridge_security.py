@@ -9,9 +9,9 @@ import sys
 import time
 
 import pytest
-from bridge_harness import ENV, ROOT, BridgeProcess, run_vfc
 
 from mavlink_bridge.live.signing import SigningPolicy, key_from_text, load_key_file
+from tests.support.bridge_harness import ENV, ROOT, BridgeProcess, run_vfc
 
 PASSPHRASE = "correct horse battery staple"
 
@@ -96,13 +96,23 @@ print(json.dumps({"sent": sent, "received_bytes": received}))
 """
 
 
+def _locked_on(bridge) -> list | None:
+    """The [sysid, compid] the bridge follows, once its stats file says so."""
+    try:
+        return bridge.stats().get("autopilot")
+    except (OSError, ValueError):
+        return None
+
+
 def test_spoofed_imu_from_other_sources_is_ignored_and_counted(tmp_path):
     bridge = BridgeProcess(tmp_path)
     vfc = subprocess.Popen(
         [sys.executable, "-m", "mavlink_bridge.cli", "vfc", "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
          "--synthetic", "wobble", "--duration-s", "6", "--speedup", "1.5", "--quiet",
          "--report-json", str(tmp_path / "r.json")], env=ENV, cwd=ROOT, stdout=subprocess.PIPE, text=True)
-    time.sleep(1.5)  # the real autopilot's heartbeat comes first
+    deadline = time.monotonic() + 30.0  # the real autopilot's heartbeat comes first: wait until the bridge has it
+    while _locked_on(bridge) != [1, 1] and time.monotonic() < deadline:
+        time.sleep(0.2)
     spoof = subprocess.run([sys.executable, "-c", SPOOFER, str(bridge.port), "2.5"], capture_output=True, text=True,
                            env=ENV, cwd=ROOT, timeout=30, check=True)
     vfc.wait(60)

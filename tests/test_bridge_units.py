@@ -154,7 +154,7 @@ def test_json_log_lines_and_clean_exit_after_duration(tmp_path):
     import subprocess
     import sys
 
-    from bridge_harness import ENV, ROOT, free_udp_port
+    from tests.support.bridge_harness import ENV, ROOT, free_udp_port
 
     res = subprocess.run([sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect",
                           f"udpin:127.0.0.1:{free_udp_port()}", "--duration-s", "1.2", "--status-interval-s", "0.5",

@@ -2,26 +2,13 @@
 
 import csv
 import math
-import shutil
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-from synth import piecewise_rate_motion
 
 from mavlink_bridge.files.csvio import OUTPUT_COLUMNS
-
-GYROVERT = shutil.which("gyrovert", path=str(Path(sys.executable).parent))
-
-
-def run(*args, check=True):
-    assert GYROVERT, "the gyrovert console script is not installed in this environment"
-    p = subprocess.run([GYROVERT, *map(str, args)], capture_output=True, text=True, timeout=120)
-    if check and p.returncode != 0:
-        raise AssertionError(f"gyrovert {args} failed ({p.returncode}):\n{p.stdout}\n{p.stderr}")
-    return p
+from tests.support.cli import run
+from tests.support.synth import piecewise_rate_motion
 
 
 @pytest.fixture
@@ -114,9 +101,8 @@ def test_config_file_and_override(imu_csv, tmp_path):
 
 
 def test_readme_parameter_table_is_the_declaration():
-    from conftest import ROOT
-
     from mavlink_bridge.cli.filter_options import parameters_markdown
+    from tests.support.paths import ROOT
 
     assert parameters_markdown() in (ROOT / "README.md").read_text(), \
         "README's parameter table is stale: paste the output of python -m mavlink_bridge.cli.filter_options"

@@ -8,12 +8,11 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import ROOT
-from synth import piecewise_rate_motion
-from test_theory import SWING
 
 import estimator
 from estimator import Attitude, ComplementaryFilter, FilterParams, estimate, estimate_offline
+from tests.support.paths import ROOT
+from tests.support.synth import SWING, piecewise_rate_motion
 
 pytest.importorskip("numba")
 

@@ -4,10 +4,9 @@ import math
 
 import numpy as np
 import pytest
-from synth import piecewise_rate_motion, static_record
-from test_theory import SWING
 
 from estimator import ComplementaryFilter, FilterParams, FilterState, Status, estimate, quaternion
+from tests.support.synth import SWING, piecewise_rate_motion, static_record
 
 
 @pytest.fixture(scope="module")
@@ -209,9 +208,8 @@ def test_a_short_outage_in_a_turn(plain):
     degrees off) and its norm says so: the attitude is held. With airspeed, the specific force less omega x v is
     gravity again: the tilt is re-initialised from it, right. Forcing a plain re-initialisation (hold_gap_s =
     max_gap_s) takes the apparent vertical."""
-    from synth import coordinated_turn
-
     from estimator import metrics
+    from tests.support.synth import coordinated_turn
 
     t, gyro, accel, q, airspeed, _ = coordinated_turn(math.radians(45.0), 50.0, 200.0, hold_s=20.0)
     keep = (t < 20.0) | (t > 22.0)

@@ -5,9 +5,9 @@ import math
 
 import numpy as np
 import pytest
-from synth import G, coordinated_turn, specific_force_frd, static_record
 
 from estimator import FilterParams, Status, estimate, metrics, tuning
+from tests.support.synth import G, coordinated_turn, specific_force_frd, static_record
 
 ICM_ARW = tuning.arw_from_deg_s_per_sqrt_hz(2.8e-3)  # ICM-42688 class: 2.8 mdps/sqrt(Hz)
 ICM_VRW = tuning.vrw_from_ug_per_sqrt_hz(70.0)  # 70 ug/sqrt(Hz)

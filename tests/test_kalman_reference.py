@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
-from synth import static_record
 
 from estimator import FilterParams, estimate, tuning
 from sim.kalman_reference import TiltKalmanFilter, bias_random_walk_from_instability, kalman_tilt
+from tests.support.synth import static_record
 
 
 @pytest.mark.parametrize("arw, vrw, period_s", [(1e-3, 1e-2, 0.01), (5e-5, 1.5e-3, 0.0025), (2e-4, 4e-3, 0.02)])

@@ -8,13 +8,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ROOT
 
 from estimator import FilterParams, accel_tilt_array, quaternion
 from estimator.quaternion import conjugate_array, multiply_array
 from mavlink_bridge.analysis.compare import difference_series, interpolate_quaternions, summarise_differences
 from mavlink_bridge.analysis.report import replay_log
 from mavlink_bridge.logs import LogFormatError, detect_format, open_with_pymavlink, read_log
+from tests.support.paths import ROOT
 
 LOGS = ROOT / "flight_logs"
 ULG = LOGS / "px4" / "sample.ulg"

@@ -5,8 +5,9 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from conftest import ROOT
-from test_cli import run
+
+from tests.support.cli import run
+from tests.support.paths import ROOT
 
 LOGS = ROOT / "flight_logs"
 HEXA = LOGS / "ardupilot" / "arducopter_hexa_gentle.bin"
@@ -21,7 +22,8 @@ def test_replay_a_log_writes_the_estimate_and_a_report(tmp_path):
     summary = json.loads((rep / "summary.json").read_text())
     assert summary["autopilot"] == "ArduCopter V4.0.3" and summary["samples"] == 2055
     assert 0 < summary["difference"]["inclination_rms_deg"] < 1.25
-    assert summary["autopilot_clip_events"] >= 0 and len(summary["vibration_rms_m_s2"]) == 3
+    # the VIBE clip counter rises from 0 to 135 over the flight (ArduPilot's own count, read from the log)
+    assert summary["autopilot_clip_events"] == 135 and len(summary["vibration_rms_m_s2"]) == 3
     assert (rep / "attitude.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "# gyrovert replay" in (rep / "summary.md").read_text()
     data = np.loadtxt(out, delimiter=",", skiprows=1)

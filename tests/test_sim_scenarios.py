@@ -42,19 +42,28 @@ def test_every_scenario_has_a_regression_entry():
     assert set(MEASURED) == set(SCENARIOS)
 
 
-@pytest.mark.parametrize("name", list(SCENARIOS))
-def test_scenario_scores_stay_within_the_measured_thresholds(name):
+def _scores_of(res, est: str) -> dict:
+    """The scores of ``est``; the optional references (VQF, Fusion) skip this one pair when missing."""
+    if est in res.unavailable and est in ("vqf", "fusion"):
+        pytest.skip(f"{est} is not installed here ({res.unavailable[est]}): pip install -e '.[test]'")
+    assert est in res.scores, f"{est} did not run: {res.unavailable.get(est)}"
+    return res.scores[est]
+
+
+@pytest.mark.parametrize("name,est", [(n, e) for n in SCENARIOS for e in MEASURED[n]])
+def test_scenario_scores_stay_within_the_measured_thresholds(name, est):
     res = _run(name)
-    for est, (rmse, mx) in MEASURED[name].items():
-        if est in res.unavailable and est in ("vqf", "fusion"):
-            pytest.skip(f"{est}: {res.unavailable[est]}")
-        assert est in res.scores, f"{est} did not run: {res.unavailable.get(est)}"
-        s = res.scores[est]
-        assert s["tilt_rmse_run_deg"] <= 1.15 * rmse + 0.3, f"{name} {est}: RMSE {s['tilt_rmse_run_deg']:.2f}"
-        assert s["tilt_max_run_deg"] <= 1.15 * mx + 0.5, f"{name} {est}: max {s['tilt_max_run_deg']:.2f}"
-        for key in ("roll_rmse_run_deg", "pitch_rmse_run_deg", "tilt_rmse_manoeuvre_deg"):
-            assert math.isfinite(s[key])
-    assert 0.0 < res.bias_floor_deg < 0.5  # the calibrated consumer part: a few mg
+    rmse, mx = MEASURED[name][est]
+    s = _scores_of(res, est)
+    assert s["tilt_rmse_run_deg"] <= 1.15 * rmse + 0.3, f"{name} {est}: RMSE {s['tilt_rmse_run_deg']:.2f}"
+    assert s["tilt_max_run_deg"] <= 1.15 * mx + 0.5, f"{name} {est}: max {s['tilt_max_run_deg']:.2f}"
+    for key in ("roll_rmse_run_deg", "pitch_rmse_run_deg", "tilt_rmse_manoeuvre_deg"):
+        assert math.isfinite(s[key])
+
+
+@pytest.mark.parametrize("name", list(SCENARIOS))
+def test_the_accelerometer_bias_floor_is_a_calibrated_consumer_part(name):
+    assert 0.0 < _run(name).bias_floor_deg < 0.5  # a few mg
 
 
 def _man(res):
@@ -84,14 +93,14 @@ def test_manoeuvre_geometry():
     assert _run("turbulence").scores["accel_only"]["tilt_max_manoeuvre_deg"] > 5.0
 
 
-def test_steady_flight_before_the_manoeuvre_is_scored_low():
+@pytest.mark.parametrize("est", ["gyrovert", "vqf", "fusion"])
+def test_steady_flight_before_the_manoeuvre_is_scored_low(est):
     """Before the manoeuvre every estimator sits near the accelerometer-bias floor (after the warm-up)."""
     from estimator import metrics
 
     res = _run("turn30")
+    _scores_of(res, est)
     t = res.imu.t_s
     m = (t > 5.0) & (t < res.window_s[0])
-    for est in ("gyrovert", "vqf", "fusion"):
-        if est in res.quaternions:
-            err = np.degrees(metrics.inclination_error_rad(res.quaternions[est][m], res.q_true[m]))
-            assert metrics.rmse(err) < 1.5, est
+    err = np.degrees(metrics.inclination_error_rad(res.quaternions[est][m], res.q_true[m]))
+    assert metrics.rmse(err) < 1.5, est

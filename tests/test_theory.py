@@ -1,4 +1,4 @@
-"""The paper's theory (../shared/docs/theory.md), checked on seeded simulations with known truth.
+"""The paper's theory (docs/theory.md), checked on seeded simulations with known truth.
 
 These run the plain filter (``FilterParams(plain=True)``): the paper's properties must hold exactly when
 the gate, bias estimation and aiding are switched off."""
@@ -7,7 +7,6 @@ import math
 
 import numpy as np
 import pytest
-from synth import G, piecewise_rate_motion, specific_force_frd, static_record
 
 from estimator import (
     FilterParams,
@@ -20,6 +19,7 @@ from estimator import (
     quaternion,
     tuning,
 )
+from tests.support.synth import SWING, G, piecewise_rate_motion, specific_force_frd, static_record
 
 
 def tilt_error(est_q, true_q):
@@ -69,14 +69,6 @@ def test_eq7_tau_star_is_the_best_of_three(static_noise_errors):
     assert tuning.tilt_sigma_rad(TAU_STAR, VRW, ARW) == pytest.approx(tuning.min_tilt_sigma_rad(VRW, ARW))
 
 
-SWING = [  # (duration s, p, q, r rad/s): tilt swings through +-60 degrees with coupled rotation
-    (1.0, 0.0, 0.0, 0.0),
-    (1.0, math.radians(60), 0.0, 0.2),
-    (2.0, -math.radians(60), math.radians(20), 0.5),
-    (1.0, math.radians(60), -math.radians(40), -0.3),
-    (1.5, 0.3, math.radians(40), 1.0),
-    (1.5, -0.3, -math.radians(40), -1.0),
-]
 
 
 @pytest.mark.parametrize("tau_s", [0.05, 0.5, 5.0])

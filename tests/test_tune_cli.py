@@ -8,12 +8,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from synth import G, noisy_static_imu
 
 from estimator import tuning
 from mavlink_bridge import cli
 from mavlink_bridge.files.csvio import write_imu_csv
 from mavlink_bridge.samples import ImuTable
+from tests.support.synth import G, noisy_static_imu
 
 ROOT = Path(__file__).resolve().parent.parent
 DEMO_IMU = ROOT / "flight_logs" / "broad" / "21_undisturbed_fast_combined.imu.csv.gz"

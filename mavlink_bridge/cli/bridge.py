@@ -17,32 +17,18 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import inspect
 import sys
-import tomllib
 
+from ..files.config import field_docs, load_toml
 from .filter_options import add_filter_arguments, params_from_args
 
 HELP = "live: read the autopilot's IMU over MAVLink, send ATTITUDE back"
 
 
-def _option_docs() -> dict[str, str]:
-    from mavlink_bridge.live.options import BridgeOptions
-
-    source = inspect.getsource(BridgeOptions)
-    docs = {}
-    for f in dataclasses.fields(BridgeOptions):
-        start = source.find(f"    {f.name}:")
-        quote = source.find('"""', start)
-        end = source.find('"""', quote + 3)
-        docs[f.name] = " ".join(source[quote + 3:end].split())
-    return docs
-
-
 def add_arguments(p: argparse.ArgumentParser) -> None:
     from mavlink_bridge.live.options import BridgeOptions
 
-    docs = _option_docs()
+    docs = field_docs(BridgeOptions)
     for f in dataclasses.fields(BridgeOptions):
         flag = "--" + f.name.replace("_", "-")
         kwargs: dict = {"dest": f"bridge_{f.name}", "default": None, "help": docs[f.name].replace("%", "%%")}
@@ -62,14 +48,7 @@ def options_from_args(args: argparse.Namespace):
     names = {f.name: f for f in dataclasses.fields(BridgeOptions)}
     given: dict = {}
     if getattr(args, "config", None):
-        try:
-            with open(args.config, "rb") as fh:
-                doc = tomllib.load(fh)
-        except OSError as exc:
-            raise ValueError(f"cannot read config file {args.config}: {exc.strerror}") from exc
-        except tomllib.TOMLDecodeError as exc:
-            raise ValueError(f"config file {args.config} is not valid TOML: {exc}") from exc
-        for key, value in doc.items():
+        for key, value in load_toml(args.config).items():
             if key == "filter":
                 continue
             name = key.replace("-", "_")

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import tomllib
 from pathlib import Path
 
 from estimator import FilterParams
+
+from ..files.config import field_docs, load_toml
 
 # Short spellings the README and the issues use; every field also has its full --field-name flag.
 ALIASES: dict[str, str] = {
@@ -22,7 +23,7 @@ def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--config", type=Path, metavar="FILE",
                        help="TOML file with a [filter] table of parameters (the field names below, "
                             "e.g. tau_s = 1.5); options given on the command line override it")
-    docs = FilterParams.field_docs()
+    docs = field_docs(FilterParams)
     for f in dataclasses.fields(FilterParams):
         flags = [f"--{f.name.replace('_', '-')}"]
         if f.name in ALIASES:
@@ -39,14 +40,7 @@ def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
 
 def load_filter_config(path: Path) -> dict:
     """The ``[filter]`` table of a TOML config file, checked against the FilterParams fields."""
-    try:
-        with open(path, "rb") as fh:
-            doc = tomllib.load(fh)
-    except OSError as exc:
-        raise ValueError(f"cannot read config file {path}: {exc.strerror}") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"config file {path} is not valid TOML: {exc}") from exc
-    table = doc.get("filter", {})
+    table = load_toml(path).get("filter", {})
     if not isinstance(table, dict):
         raise ValueError(f"config file {path}: [filter] must be a table")
     known = {f.name for f in dataclasses.fields(FilterParams)}
@@ -70,7 +64,7 @@ def params_from_args(args: argparse.Namespace) -> FilterParams:
 
 def parameters_markdown() -> str:
     """The README's parameter table, generated from the FilterParams declaration (tests keep them equal)."""
-    docs = FilterParams.field_docs()
+    docs = field_docs(FilterParams)
     defaults = FilterParams()
     lines = ["| parameter (`--flag`, config key) | default | meaning |", "|---|---|---|"]
     for f in dataclasses.fields(FilterParams):

@@ -169,3 +169,10 @@ def open_link(url: str, baud: int = 115200) -> Link:
         return StreamLink(url, baud)
     raise LinkError(f"{url!r}: expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT "
                     "or a serial device such as /dev/ttyACM0")
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port on ``host`` that nothing is bound to now (for a local bridge and its peer)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from estimator import STANDARD_GRAVITY_M_S2, quaternion
@@ -132,3 +134,13 @@ def noisy_static_imu(duration_s: float, rate_hz: float, *, gyro: dict, accel: di
     g = np.column_stack([noise_axis(n, rate_hz, rng, **gyro) for _ in range(3)])
     a = specific_force_frd(q) + np.column_stack([noise_axis(n, rate_hz, rng, **accel) for _ in range(3)])
     return t, g, a, q
+
+
+SWING = [  # (duration s, p, q, r rad/s): tilt swings through +-60 degrees with coupled rotation
+    (1.0, 0.0, 0.0, 0.0),
+    (1.0, math.radians(60), 0.0, 0.2),
+    (2.0, -math.radians(60), math.radians(20), 0.5),
+    (1.0, math.radians(60), -math.radians(40), -0.3),
+    (1.5, 0.3, math.radians(40), 1.0),
+    (1.5, -0.3, -math.radians(40), -1.0),
+]

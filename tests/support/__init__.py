@@ -1,0 +1,1 @@
+"""What the tests share: synthetic motions, paths to the real data, and the real bridge run as a process."""

@@ -15,8 +15,19 @@ import math
 import sys
 from pathlib import Path
 
+from mavlink_bridge.cli.common import (
+    EXIT_INPUT,
+    check_outputs,
+    existing_file,
+    fail,
+    hidden_alias,
+    instance_or_legacy,
+    positive_float,
+)
 from mavlink_bridge.cli.filter_options import add_filter_arguments, params_from_args
+from mavlink_bridge.live.connection import link_kind
 
+PROG = "gyrovert sim"
 HELP = "fly a manoeuvre in JSBSim with a realistic IMU and score the estimators against the truth"
 
 
@@ -25,11 +36,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--output", type=Path, metavar="DIR", help="directory to write the results to")
     p.add_argument("--list", action="store_true", help="list the scenarios, one a line, name first")
     p.add_argument("--aircraft", help="JSBSim aircraft (c172x or f16; default: the scenario's first)")
-    p.add_argument("--imu", default="icm42688", metavar="PRESET",
+    p.add_argument("--imu-model", default="icm42688", metavar="PRESET",
                    help="IMU error preset: icm42688 (default), bmi088, adis16470, uncalibrated")
-    p.add_argument("--rate", type=float, default=400.0, metavar="HZ", help="IMU sample rate (default 400)")
+    p.add_argument("--rate-hz", type=positive_float, default=400.0, metavar="HZ",
+                   help="IMU sample rate, Hz (default 400)")
+    hidden_alias(p, "--rate", "rate_hz", type=positive_float)
     p.add_argument("--seed", type=int, default=1, help="seed of the IMU and GPS noise (default 1)")
-    p.add_argument("--duration", type=float, metavar="S", help="simulated seconds (default: the scenario's)")
+    p.add_argument("--duration-s", type=positive_float, metavar="S",
+                   help="simulated seconds (default: the scenario's)")
+    hidden_alias(p, "--duration", "duration_s", type=positive_float)
     p.add_argument("--vibration", metavar="G,HZ",
                    help="add an engine vibration sinusoid: amplitude in g along body z, frequency in Hz")
     p.add_argument("--no-plot", action="store_true", help="skip attitude.png")
@@ -37,12 +52,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="then stream the flight over MAVLink as a virtual flight controller to a running "
                         "`gyrovert bridge` (e.g. udpout:127.0.0.1:14550) and score the ATTITUDE that comes back")
     p.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot",
-                   help="with --mavlink: behave like ArduPilot (RAW_IMU) or PX4 (HIGHRES_IMU)")
-    p.add_argument("--speedup", type=float, default=1.0, help="with --mavlink: play this many times real time")
-    p.add_argument("--from-log", type=Path, metavar="LOG",
+                   help="with --mavlink: behave like ArduPilot (RAW_IMU) or PX4 (HIGHRES_IMU) (default ardupilot)")
+    p.add_argument("--speedup", type=positive_float, default=1.0, metavar="X",
+                   help="with --mavlink: play this many times real time (default 1)")
+    p.add_argument("--log", type=existing_file, metavar="LOG",
                    help="instead of a scenario, re-stream a recorded log (.bin, .tlog, .ulg or the CSV contract) "
                         "with --mavlink, scored against the log's own attitude estimate")
-    p.add_argument("--log-imu", type=int, default=0, metavar="N", help="with --from-log: the IMU instance")
+    hidden_alias(p, "--from-log", "log", type=existing_file)
+    p.add_argument("--imu", type=instance_or_legacy, default=0, metavar="N",
+                   help="with --log: the IMU instance to play (default 0)")
+    hidden_alias(p, "--log-imu", "imu", type=int)
     add_filter_arguments(p)
 
 
@@ -102,11 +121,19 @@ def write_outputs(result, out: Path, plot: bool = True) -> dict:
 def run(args: argparse.Namespace) -> int:
     if args.list:
         return _list()
-    if args.from_log is not None:
+    if isinstance(args.imu, str):  # the old spelling of --imu-model
+        print(f"gyrovert sim: note: --imu {args.imu} is spelt --imu-model {args.imu} now", file=sys.stderr)
+        args.imu_model, args.imu = args.imu, 0
+    try:
+        if args.mavlink:
+            link_kind(args.mavlink)
+        check_outputs([(args.output, "-o", True)])
+    except ValueError as exc:
+        return fail(PROG, str(exc))
+    if args.log is not None:
         return _from_log(args)
     if not args.scenario or not (args.output or args.mavlink):
-        print("gyrovert sim: give a SCENARIO and -o DIR and/or --mavlink URL (or --list)", file=sys.stderr)
-        return 2
+        return fail(PROG, "give a SCENARIO and -o DIR and/or --mavlink URL (or --list)")
     try:
         params = params_from_args(args)
         overrides = {}
@@ -124,8 +151,8 @@ def run(args: argparse.Namespace) -> int:
 
     bar = ProgressBar(f"gyrovert sim {args.scenario}", unit=" s simulated")
     try:
-        result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu, rate_hz=args.rate,
-                           seed=args.seed, duration_s=args.duration, params=params, imu_overrides=overrides,
+        result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu_model, rate_hz=args.rate_hz,
+                           seed=args.seed, duration_s=args.duration_s, params=params, imu_overrides=overrides,
                            progress=bar)
     except (ValueError, TrimError) as exc:
         bar.finish()
@@ -147,18 +174,16 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _from_log(args: argparse.Namespace) -> int:
-    """``gyrovert sim --from-log LOG --mavlink URL``: a recorded flight played by the virtual flight controller."""
+    """``gyrovert sim --log LOG --mavlink URL``: a recorded flight played by the virtual flight controller."""
     if not args.mavlink or args.scenario or args.output:
-        print("gyrovert sim: --from-log LOG needs --mavlink URL, and no SCENARIO or -o", file=sys.stderr)
-        return 2
+        return fail(PROG, "--log LOG needs --mavlink URL, and no SCENARIO or -o")
     from .vfc_cli import fly_source
     from .virtual_fc import source_from_log
 
     try:
-        source = source_from_log(args.from_log, args.log_imu)
+        source = source_from_log(args.log, args.imu)
     except (ValueError, OSError) as exc:
-        print(f"gyrovert sim: {args.from_log}: {exc}", file=sys.stderr)
-        return 2
+        return fail(PROG, f"{args.log}: {exc}", EXIT_INPUT)
     return fly_source(source, ["--mavlink", args.mavlink, "--autopilot", args.autopilot, "--speedup",
                                str(args.speedup), *_filter_argv(args)])
 

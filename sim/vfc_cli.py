@@ -20,8 +20,20 @@ import math
 import sys
 from pathlib import Path
 
+from mavlink_bridge.cli.common import (
+    EXIT_INPUT,
+    check_outputs,
+    existing_file,
+    fail,
+    hidden_alias,
+    instance_or_legacy,
+    positive_float,
+    probability,
+)
 from mavlink_bridge.cli.filter_options import add_filter_arguments, params_from_args
+from mavlink_bridge.live.connection import link_kind
 
+PROG = "gyrovert vfc"
 HELP = "virtual flight controller: stream a flight over MAVLink, score gyrovert's ATTITUDE"
 
 
@@ -30,19 +42,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     src.add_argument("--synthetic", choices=("turns", "wobble"), default=None,
                      help="built-in flight: 'turns' (a plane's S-turns and a steady turn) or 'wobble' "
                           "(a hovering multirotor rocking); the default when --imu is not given is turns")
-    src.add_argument("--duration-s", type=float, default=40.0, help="synthetic flight length, s (default 40)")
-    src.add_argument("--rate-hz", type=float, default=200.0, help="synthetic IMU sample rate, Hz (default 200)")
+    src.add_argument("--duration-s", type=positive_float, default=40.0, metavar="S",
+                     help="synthetic flight length, s (default 40)")
+    src.add_argument("--rate-hz", type=positive_float, default=200.0, metavar="HZ",
+                     help="synthetic IMU sample rate, Hz (default 200)")
     src.add_argument("--seed", type=int, default=0, help="noise and fault random seed (default 0)")
-    src.add_argument("--imu", type=Path, help="IMU CSV (the CSV contract) to play instead")
-    src.add_argument("--truth", type=Path, help="truth attitude CSV t,qw,qx,qy,qz for --imu")
-    src.add_argument("--log", type=Path, help="a recorded autopilot log to play (ArduPilot .bin, .tlog, PX4 .ulg), "
-                                              "scored against the log's own attitude estimate")
-    src.add_argument("--log-imu", type=int, default=0, metavar="N", help="IMU instance of --log (default 0)")
+    src.add_argument("--imu-csv", type=existing_file, metavar="IMU.csv",
+                     help="IMU samples in the CSV contract to play instead (with --truth)")
+    src.add_argument("--truth", type=existing_file, metavar="TRUTH.csv",
+                     help="true attitude t,qw,qx,qy,qz for --imu-csv")
+    src.add_argument("--log", type=existing_file, metavar="LOG",
+                     help="a recorded autopilot log to play (ArduPilot .bin, .tlog, PX4 .ulg), "
+                          "scored against the log's own attitude estimate")
+    src.add_argument("--imu", type=instance_or_legacy, default=0, metavar="N",
+                     help="with --log: the IMU instance to play (default 0)")
+    hidden_alias(src, "--log-imu", "imu", type=int)
     fc = p.add_argument_group("virtual flight controller")
     fc.add_argument("--mavlink", metavar="URL", help="where to stream, e.g. udpout:127.0.0.1:14551")
     fc.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot")
-    fc.add_argument("--speedup", type=float, default=1.0, help="play the flight this many times faster")
-    fc.add_argument("--loop-rate-hz", type=float, default=400.0,
+    fc.add_argument("--speedup", type=positive_float, default=1.0, metavar="X",
+                    help="play the flight this many times faster than real time (default 1)")
+    fc.add_argument("--loop-rate-hz", type=positive_float, default=400.0, metavar="HZ",
                     help="scheduler loop rate; ArduPilot denies stream rates above 0.8 x this (default 400)")
     fc.add_argument("--unix-time", action="store_true", help="stamp the IMU with Unix time instead of boot time")
     fc.add_argument("--forward", metavar="URL", help="also send everything (ours and gyrovert's) here, as an "
@@ -51,8 +71,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     fc.add_argument("--require-signing", action="store_true", help="ignore unsigned input")
     fl = p.add_argument_group("faults (flight time)")
     for name in ("loss", "duplicate", "reorder", "garbage", "bad_crc"):
-        fl.add_argument(f"--{name.replace('_', '-')}", type=float, default=0.0, metavar="P",
-                        help=f"probability per datagram of {name.replace('_', ' ')}")
+        fl.add_argument(f"--{name.replace('_', '-')}", type=probability, default=0.0, metavar="P",
+                        help=f"probability per datagram of {name.replace('_', ' ')} (default 0)")
     fl.add_argument("--fault-window", type=float, nargs=2, metavar=("START", "END"), default=(0.0, math.inf))
     fl.add_argument("--reboot-at", type=float, metavar="T", help="autopilot reboot at flight time T")
     fl.add_argument("--outage", type=float, nargs=2, metavar=("START", "END"), help="link outage")
@@ -62,8 +82,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     out.add_argument("--bridge-arg", action="append", default=[], metavar="ARG",
                      help="extra argument for the started bridge (repeatable), e.g. --bridge-arg=--imu-rate-hz=100")
     out.add_argument("--score-after", type=float, default=None, metavar="T", help="score only after flight time T")
-    out.add_argument("--report-json", type=Path, help="write the score and counts as JSON")
-    out.add_argument("--attitude-log", type=Path, help="write every matched ATTITUDE_QUATERNION as CSV")
+    out.add_argument("--report-json", type=Path, metavar="FILE", help="write the score and counts as JSON")
+    out.add_argument("--attitude-log", type=Path, metavar="FILE",
+                     help="write every matched ATTITUDE_QUATERNION as CSV")
     out.add_argument("--quiet", action="store_true")
     add_filter_arguments(p)
 
@@ -83,17 +104,18 @@ def run(args: argparse.Namespace) -> int:
     from .virtual_fc import source_from_csv, source_from_log, synthetic_source
 
     try:
+        if isinstance(args.imu, str):  # the old spelling of --imu-csv
+            args.imu_csv, args.imu = existing_file(args.imu), 0
         if args.log:
-            source = source_from_log(args.log, args.log_imu)
-        elif args.imu:
+            source = source_from_log(args.log, args.imu)
+        elif args.imu_csv:
             if not args.truth:
-                raise ValueError("--imu needs --truth (the true attitude to score against)")
-            source = source_from_csv(args.imu, args.truth)
+                raise ValueError("--imu-csv needs --truth (the true attitude to score against)")
+            source = source_from_csv(args.imu_csv, args.truth)
         else:
             source = synthetic_source(args.synthetic or "turns", args.duration_s, args.rate_hz, seed=args.seed)
-    except (ValueError, OSError) as exc:
-        print(f"gyrovert vfc: {exc}", file=sys.stderr)
-        return 2
+    except (ValueError, OSError, argparse.ArgumentTypeError) as exc:
+        return fail(PROG, str(exc))
     return fly(source, args)
 
 
@@ -128,9 +150,12 @@ def fly(source, args: argparse.Namespace) -> int:
         policy = SigningPolicy(key=key, require=args.require_signing)
         if not args.mavlink and not args.run_bridge:
             raise ValueError("give --mavlink URL (a bridge listening there) or --run-bridge")
+        for url in (args.mavlink, args.forward):
+            if url:
+                link_kind(url)
+        check_outputs([(args.report_json, "--report-json", False), (args.attitude_log, "--attitude-log", False)])
     except (ValueError, OSError) as exc:
-        print(f"gyrovert vfc: {exc}", file=sys.stderr)
-        return 2
+        return fail(PROG, str(exc))
 
     bridge = None
     url = args.mavlink
@@ -192,4 +217,21 @@ def fly(source, args: argparse.Namespace) -> int:
         print(f"bridge: IMU {b['imu_message']} accepted at {b['imu_rate_accepted_hz']} Hz "
               f"(denied {b['imu_rates_denied_hz'] or 'none'}), timestamps {b['timestamps']['accepted']} accepted, "
               f"{b['timestamps']['duplicates']} duplicates, {b['timestamps']['lost']} lost")
-    return 0 if sc["attitude_received"] else 1
+    if not sc["attitude_received"]:
+        return fail(PROG, _no_answer_reasons(url, report, args), EXIT_INPUT)
+    return 0
+
+
+def _no_answer_reasons(url: str, report, args: argparse.Namespace) -> str:
+    """What did not come back, and the usual reasons, for a flight that got no ATTITUDE at all."""
+    heard = ", ".join(f"{k} {v}" for k, v in sorted(report.counts.items()) if k.startswith("rx_") and v) or "nothing"
+    reasons = [f"no gyrovert bridge is listening at {url} (start one: gyrovert bridge --connect "
+               f"udpin:{url.partition(':')[2]}, or use --run-bridge)" if url.startswith("udpout:") else
+               f"no gyrovert bridge answers at {url}"]
+    if args.signing_key_file or args.require_signing:
+        reasons.append("the bridge and this flight use different signing keys (or one of them none)")
+    else:
+        reasons.append("the bridge requires signed messages (--require-signing) and this flight sends none")
+    reasons.append("the bridge follows another autopilot (it keeps the first system it hears; restart it)")
+    return ("no ATTITUDE_QUATERNION came back from component 191 during the flight (heard from the link: "
+            f"{heard}). Likely: " + "; or ".join(reasons))

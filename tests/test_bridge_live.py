@@ -40,7 +40,7 @@ def test_demo_loop_scores_within_10_percent_of_offline_replay(tmp_path):
     _write_truth(truth, src.t_s, src.q_true)
 
     bridge = BridgeProcess(tmp_path, "--attitude-rate-hz", "0")
-    report = run_vfc(bridge.port, tmp_path, "--imu", str(imu), "--truth", str(truth), "--speedup", "8")
+    report = run_vfc(bridge.port, tmp_path, "--imu-csv", str(imu), "--truth", str(truth), "--speedup", "8")
     assert bridge.alive
     assert bridge.stop(__import__("signal").SIGINT) == 0  # clean shutdown on Ctrl-C
 
@@ -144,7 +144,7 @@ def test_gyrovert_sim_scenario_over_mavlink(tmp_path):
     """The JSBSim bench flown through the virtual flight controller: `gyrovert sim SCENARIO --mavlink URL`."""
     pytest.importorskip("jsbsim")
     bridge = BridgeProcess(tmp_path)
-    res = subprocess.run(gyrovert("sim", "turn30", "--duration", "20", "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
+    res = subprocess.run(gyrovert("sim", "turn30", "--duration-s", "20", "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
                                   "--speedup", "10"), capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=180)
     assert bridge.stop() == 0
     assert res.returncode == 0, res.stdout + res.stderr
@@ -180,10 +180,10 @@ def test_recorded_log_played_through_the_virtual_flight_controller(tmp_path):
 
 
 def test_gyrovert_sim_from_log_restreams_a_recorded_flight(tmp_path):
-    """Issue 7's interface: ``gyrovert sim --from-log LOG --mavlink URL`` plays a real log to a running bridge."""
+    """Issue 7's interface: ``gyrovert sim --log LOG --mavlink URL`` plays a real log to a running bridge."""
     log = ROOT / "flight_logs" / "ardupilot" / "arducopter_hexa_gentle.bin"
     bridge = BridgeProcess(tmp_path)
-    p = subprocess.run(gyrovert("sim", "--from-log", str(log), "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
+    p = subprocess.run(gyrovert("sim", "--log", str(log), "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
                                 "--speedup", "40"), capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=120)
     assert bridge.stop() == 0
     assert p.returncode == 0, p.stdout + p.stderr

@@ -27,7 +27,7 @@ def sim_dir(tmp_path_factory):
 
     err, stdout = io.StringIO(), io.StringIO()
     with redirect_stderr(err), redirect_stdout(stdout):
-        rc = main(["sim", "turn30", "-o", str(out), "--duration", "25", "--rate", "100", "--seed", "3"])
+        rc = main(["sim", "turn30", "-o", str(out), "--duration-s", "25", "--rate-hz", "100", "--seed", "3"])
     return out, rc, stdout.getvalue(), err.getvalue()
 
 
@@ -74,9 +74,10 @@ def test_truth_and_estimate_line_up_and_replay_scores_them(sim_dir, capsys):
 
 @pytest.mark.parametrize("argv,message", [
     (["sim", "nosuch", "-o", "x"], "unknown scenario 'nosuch'"),
-    (["sim", "turn30", "-o", "x", "--imu", "nope"], "unknown IMU preset 'nope'"),
+    (["sim", "turn30", "-o", "x", "--imu-model", "nope"], "unknown IMU preset 'nope'"),
+    (["sim", "turn30", "-o", "x", "--imu", "nope"], "unknown IMU preset 'nope'"),  # the old spelling still works
     (["sim", "takeoff", "-o", "x", "--aircraft", "f16"], "is flown with c172x"),
-    (["sim", "turn30", "-o", "x", "--duration", "3"], "at least 20 s"),
+    (["sim", "turn30", "-o", "x", "--duration-s", "3"], "at least 20 s"),
     (["sim", "turn30"], "give a SCENARIO and -o DIR"),
     (["sim", "turn30", "-o", "x", "--vibration", "lots"], "bad option"),
 ])
@@ -89,6 +90,7 @@ def test_bad_arguments_exit_2_with_a_message(argv, message, capsys, tmp_path, mo
 def test_missing_reference_packages_are_reported_not_raised(tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "vqf", None)
     monkeypatch.setitem(sys.modules, "imufusion", None)
+    # the old option names (--duration, --rate) stay as hidden aliases of --duration-s, --rate-hz
     assert main(["sim", "turn15", "-o", str(tmp_path), "--duration", "20", "--rate", "50", "--no-plot"]) == 0
     out = capsys.readouterr().out
     assert "vqf            unavailable: vqf is not installed" in out

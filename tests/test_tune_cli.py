@@ -120,7 +120,7 @@ def test_errors_are_reported_not_raised(tmp_path, capsys):
     gyro = np.column_stack([np.sin(t * k) * (1 + t) for k in (1.0, 1.7, 2.3)]) + rng.standard_normal((n, 3))
     write_imu_csv(path, ImuTable(t_s=t, gyro_rad_s=gyro, accel_m_s2=np.tile([0, 0, -G], (n, 1)) * (1 + t[:, None])))
     code, _, err = run_cli("tune", path, "--start", 20, "--end", 10, capsys=capsys)
-    assert code == 1 and "--end" in err
+    assert code == 2 and "--end" in err  # a wrong command line (exit 1 is for input that cannot be used)
 
 
 def test_progress_bar(static_csv, capsys):

@@ -55,7 +55,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or argparse's own usage error (already printed): its code, no raise
+        return int(exc.code or 0) if not isinstance(exc.code, str) else 2
     if not getattr(args, "_run", None):
         parser.print_help()
         return 2

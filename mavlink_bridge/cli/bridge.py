@@ -18,8 +18,10 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import sys
+from pathlib import Path
 
 from ..files.config import field_docs, load_toml
+from .common import check_outputs
 from .filter_options import add_filter_arguments, params_from_args
 
 HELP = "live: read the autopilot's IMU over MAVLink, send ATTITUDE back"
@@ -79,11 +81,13 @@ def run(args: argparse.Namespace) -> int:
     from mavlink_bridge.live import logfmt
     from mavlink_bridge.live.bridge import Bridge
     from mavlink_bridge.live.connection import LinkError
+    from mavlink_bridge.live.options import BridgeOptions
     from mavlink_bridge.live.signing import SigningPolicy, load_key_file
 
     try:
         opts = options_from_args(args)
-        params = params_from_args(args)
+        params = params_from_args(args, frozenset(f.name for f in dataclasses.fields(BridgeOptions)))
+        check_outputs([(Path(opts.stats_file) if opts.stats_file else None, "--stats-file", False)])
         key = load_key_file(opts.signing_key_file) if opts.signing_key_file else None
         policy = SigningPolicy(key=key, require=opts.require_signing)
     except ValueError as exc:

@@ -7,19 +7,20 @@ body FRD] with airspeed and vn,ve,vd when the log has them, ``t`` the log's own 
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
+from .common import EXIT_INPUT, UsageError, add_log_selection, check_outputs, existing_file, fail
+
+PROG = "gyrovert convert"
 HELP = "convert a flight log (.bin, .tlog, .ulg) to the CSV contract"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("input", type=Path, metavar="LOG", help="flight log: .bin, .tlog, .ulg (or a CSV)")
+    p.add_argument("input", type=existing_file, metavar="LOG", help="flight log: .bin, .tlog, .ulg (or a CSV)")
     p.add_argument("-o", "--output", type=Path, required=True, help="IMU CSV to write (.csv or .csv.gz)")
     p.add_argument("--reference-out", type=Path, metavar="REF.csv",
                    help="also write the autopilot's attitude as t,qw,qx,qy,qz")
-    p.add_argument("--imu", type=int, default=0, metavar="N", help="IMU instance (0 = first; default 0)")
-    p.add_argument("--boot", type=int, metavar="K", help="boot of a multi-boot telemetry log (default: longest)")
+    add_log_selection(p)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,10 +28,13 @@ def run(args: argparse.Namespace) -> int:
     from mavlink_bridge.logs import LogFormatError, read_log
 
     try:
+        check_outputs([(args.output, "-o", False), (args.reference_out, "--reference-out", False)])
+    except UsageError as exc:
+        return fail(PROG, str(exc))
+    try:
         log = read_log(args.input, imu=args.imu, boot=args.boot)
     except LogFormatError as exc:
-        print(f"gyrovert convert: {exc}", file=sys.stderr)
-        return 1
+        return fail(PROG, str(exc), EXIT_INPUT)
     write_imu_csv(args.output, log.imu)
     print(f"gyrovert convert: {args.input} ({log.format}, {log.autopilot}): {log.counts.summary()}")
     for note in log.counts.notes:
@@ -38,8 +42,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"  wrote {len(log.imu)} samples of {log.imu_source} to {args.output}")
     if args.reference_out:
         if log.reference is None:
-            print(f"gyrovert convert: {args.input} has no reference attitude", file=sys.stderr)
-            return 1
+            return fail(PROG, f"{args.input} has no reference attitude", EXIT_INPUT)
         rows = write_reference_csv(args.reference_out, log.reference.t_s, log.reference.q)
         print(f"  wrote {rows} reference attitudes ({log.reference.source}) to {args.reference_out}")
     return 0

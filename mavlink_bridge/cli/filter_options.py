@@ -38,9 +38,18 @@ def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
         group.add_argument(*flags, **kwargs)
 
 
-def load_filter_config(path: Path) -> dict:
-    """The ``[filter]`` table of a TOML config file, checked against the FilterParams fields."""
-    table = load_toml(path).get("filter", {})
+def load_filter_config(path: Path, other_keys: frozenset[str] = frozenset()) -> dict:
+    """The ``[filter]`` table of a TOML config file, checked against the FilterParams fields. Any other
+    top-level key or table is refused (a misspelt ``[filtr]`` must not be ignored silently), except
+    ``other_keys``: the command's own options (the bridge takes its options at the top level)."""
+    doc = load_toml(path)
+    stray = sorted(k for k in doc if k != "filter" and k.replace("-", "_") not in other_keys)
+    if stray:
+        where = " or one of the command's options" if other_keys else ""
+        named = ", ".join(f"[{k}]" if isinstance(doc[k], dict) else k for k in stray)
+        raise ValueError(f"config file {path}: unknown key(s) or table(s) {named}; "
+                         f"the filter parameters go in a [filter] table{where}")
+    table = doc.get("filter", {})
     if not isinstance(table, dict):
         raise ValueError(f"config file {path}: [filter] must be a table")
     known = {f.name for f in dataclasses.fields(FilterParams)}
@@ -51,9 +60,10 @@ def load_filter_config(path: Path) -> dict:
     return dict(table)
 
 
-def params_from_args(args: argparse.Namespace) -> FilterParams:
-    """A FilterParams from ``--config`` and the options; raises ValueError with the field's own message."""
-    given = load_filter_config(args.config) if getattr(args, "config", None) else {}
+def params_from_args(args: argparse.Namespace, other_config_keys: frozenset[str] = frozenset()) -> FilterParams:
+    """A FilterParams from ``--config`` and the options; raises ValueError with the field's own message.
+    ``other_config_keys``: top-level config keys the command itself reads (see :func:`load_filter_config`)."""
+    given = load_filter_config(args.config, other_config_keys) if getattr(args, "config", None) else {}
     for f in dataclasses.fields(FilterParams):
         value = getattr(args, f"param_{f.name}")
         if value is not None:

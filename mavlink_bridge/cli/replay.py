@@ -17,26 +17,25 @@ inclination error against that reference is printed (the BROAD benchmark metric)
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
+from .common import EXIT_INPUT, EXIT_USAGE, UsageError, add_log_selection, check_outputs, existing_file, fail
 from .filter_options import add_filter_arguments, params_from_args
 
+PROG = "gyrovert replay"
 HELP = "estimate attitude for every sample of a flight log (.bin, .tlog, .ulg) or IMU CSV file"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("inputs", type=Path, nargs="+", metavar="LOG",
+    p.add_argument("inputs", type=existing_file, nargs="+", metavar="LOG",
                    help="flight log (.bin, .tlog, .ulg) or IMU samples in the CSV contract (.csv, .csv.gz)")
     p.add_argument("-o", "--output", type=Path,
                    help="attitude CSV to write (.csv or .csv.gz); with several logs, a folder for LOG.estimate.csv")
-    p.add_argument("--reference", type=Path,
+    p.add_argument("--reference", type=existing_file, metavar="REF.csv",
                    help="reference attitude CSV (t,qw,qx,qy,qz, optional scored) to score against")
     p.add_argument("--report", type=Path, metavar="DIR",
                    help="write summary.md, summary.json and attitude.png here (a subfolder per log with several)")
-    p.add_argument("--imu", type=int, default=0, metavar="N", help="IMU instance to read (0 = first; default 0)")
-    p.add_argument("--boot", type=int, metavar="K",
-                   help="for a telemetry log spanning several autopilot boots: which one (default: the longest)")
+    add_log_selection(p)
     p.add_argument("--jobs", type=int, default=1, metavar="N", help="logs replayed in parallel (default 1)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--offline", action="store_true",
@@ -48,8 +47,11 @@ def run(args: argparse.Namespace) -> int:
     try:
         args.params = params_from_args(args)
     except ValueError as exc:
-        print(f"gyrovert replay: bad filter parameter: {exc}", file=sys.stderr)
-        return 2
+        return fail(PROG, f"bad filter parameter: {exc}")
+    try:  # before any work: an output that cannot be written is said now, not after the replay
+        check_outputs([(args.output, "-o", len(args.inputs) > 1), (args.report, "--report", True)])
+    except UsageError as exc:
+        return fail(PROG, str(exc))
     if len(args.inputs) > 1:
         return _run_many(args)
     return _run_one(args)
@@ -103,11 +105,9 @@ def _run_many(args: argparse.Namespace) -> int:
 
     params = args.params
     if args.reference is not None:
-        print("gyrovert replay: --reference applies to one input only", file=sys.stderr)
-        return 2
+        return fail(PROG, "--reference applies to one input only")
     if args.jobs < 1:
-        print(f"gyrovert replay: --jobs must be >= 1, got {args.jobs}", file=sys.stderr)
-        return 2
+        return fail(PROG, f"--jobs must be >= 1, got {args.jobs}")
     stems = {}
     for p in args.inputs:
         stem = p.name
@@ -156,9 +156,14 @@ def _run_one(args: argparse.Namespace) -> int:
     try:
         summary, _ = _replay_one(path, params, args.imu, args.boot, args.output, args.report, args.reference,
                                  offline=args.offline)
-    except (LogFormatError, CsvContractError, OSError) as exc:
-        print(f"gyrovert replay: {exc}", file=sys.stderr)
-        return 1 if isinstance(exc, LogFormatError) else 2
+    except (LogFormatError, CsvContractError) as exc:
+        return fail(PROG, str(exc), EXIT_INPUT)
+    except OSError as exc:
+        return fail(PROG, f"{exc.filename or path}: {exc.strerror}", EXIT_USAGE)
+    if args.reference is not None and not summary["score"]["samples_scored"]:
+        return fail(PROG, f"{args.reference}: no reference row overlaps the record in time (the IMU spans "
+                          f"{summary['t_first_s']:.3f} s for {summary['duration_s']:.1f} s): check that both "
+                          "files use the same clock", EXIT_INPUT)
     if args.json:
         print(dumps(summary))
         return 0

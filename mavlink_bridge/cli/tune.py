@@ -22,8 +22,19 @@ import sys
 from pathlib import Path
 
 from ..files.jsonio import dumps
+from .common import (
+    EXIT_INPUT,
+    UsageError,
+    add_log_selection,
+    check_outputs,
+    existing_file,
+    fail,
+    hidden_alias,
+    positive_float,
+)
 from .progress import ProgressBar
 
+PROG = "gyrovert tune"
 HELP = "measure IMU noise (Allan deviation) on a still record and recommend tau"
 
 _LONG_RECORD_SAMPLES = 200_000
@@ -34,11 +45,9 @@ _WHITE_TARGET_HALF_WIDTH = 0.10
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("input", type=Path,
+    p.add_argument("input", type=existing_file, metavar="LOG",
                    help="flight log (.bin, .tlog, .ulg) or IMU samples in the CSV contract (.csv, .csv.gz)")
-    p.add_argument("--imu", type=int, default=0, metavar="N", help="IMU instance to read (0 = first; default 0)")
-    p.add_argument("--boot", type=int, metavar="K",
-                   help="for a telemetry log spanning several autopilot boots: which one (default: the longest)")
+    add_log_selection(p)
     p.add_argument("--start", type=float, metavar="T", help="start of the still segment, s (record time)")
     p.add_argument("--end", type=float, metavar="T", help="end of the still segment, s (record time)")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object")
@@ -51,8 +60,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     bar.add_argument("--no-progress", dest="progress", action="store_false",
                      help=f"never show it (default: on for segments of {_LONG_RECORD_SAMPLES} samples or more, "
                           "when stderr is a terminal)")
-    p.add_argument("--gravity", type=float, default=None, metavar="G",
+    p.add_argument("--gravity-m-s2", dest="gravity", type=positive_float, default=None, metavar="G",
                    help="local gravity in m/s^2 for eqs. (6), (7) (default 9.80665)")
+    hidden_alias(p, "--gravity", "gravity", type=positive_float)
 
 
 def _term_json(term) -> dict:
@@ -276,14 +286,16 @@ def run(args: argparse.Namespace) -> int:
     from mavlink_bridge.logs import LogFormatError, read_log
 
     gravity = STANDARD_GRAVITY_M_S2 if args.gravity is None else args.gravity
-    if not (math.isfinite(gravity) and gravity > 0):
-        print(f"gyrovert tune: --gravity must be > 0 m/s^2, got {gravity}", file=sys.stderr)
-        return 2
+    if args.start is not None and args.end is not None and args.end <= args.start:
+        return fail(PROG, f"--end ({args.end}) must be after --start ({args.start})")
+    try:
+        check_outputs([(args.write_config, "--write-config", False), (args.plot, "--plot", False)])
+    except UsageError as exc:
+        return fail(PROG, str(exc))
     try:
         log = read_log(args.input, imu=args.imu, boot=args.boot)
     except LogFormatError as exc:
-        print(f"gyrovert tune: {exc}", file=sys.stderr)
-        return 2
+        return fail(PROG, str(exc), EXIT_INPUT)
     table = log.imu
     if len(table) < 64:
         print(f"gyrovert tune: {args.input}: {len(table)} usable IMU samples, 64 or more needed "

@@ -18,6 +18,7 @@ import csv
 import gzip
 import io
 import math
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -92,24 +93,38 @@ def _parse_float(cell: str) -> float:
 
 def _read_table(path: Path, required: tuple[str, ...], optional: tuple[str, ...]
                 ) -> tuple[dict[str, list[float]], ReadReport, list[str]]:
+    """Read the columns; a file cut short (a truncated ``.gz``, a copy interrupted) is read as far as it
+    is intact and the rest is counted as skipped; a file that is not text is a :class:`CsvContractError`."""
     report = ReadReport()
-    with _open_text(path) as fh:
-        reader = csv.reader(fh)
-        header = next(reader, None)
-        if header is None:
-            raise CsvContractError(f"{path}: empty file, expected a header row with {','.join(required)}")
-        header = [h.strip() for h in header]
-        missing = [c for c in required if c not in header]
-        if missing:
-            raise CsvContractError(
-                f"{path}: missing required column{'s' if len(missing) > 1 else ''} "
-                f"{', '.join(repr(m) for m in missing)} (header has: {', '.join(header)})")
-        present_optional = [c for c in optional if c in header]
-        idx_req = [header.index(c) for c in required]
-        idx_opt = [header.index(c) for c in present_optional]
-        cols: dict[str, list[float]] = {c: [] for c in (*required, *present_optional)}
-        width = len(header)
-        t_last = -math.inf
+    try:
+        with _open_text(path) as fh:
+            return _read_rows(path, csv.reader(fh), required, optional, report)
+    except UnicodeDecodeError as exc:
+        raise CsvContractError(f"{path}: not a text CSV file (byte {exc.start} is not UTF-8 text); expected a "
+                               f"header row with {','.join(required)}") from exc
+    except gzip.BadGzipFile as exc:
+        raise CsvContractError(f"{path}: not a gzip file ({exc}); name it .csv if it is not compressed") from exc
+
+
+def _read_rows(path: Path, reader, required: tuple[str, ...], optional: tuple[str, ...], report: ReadReport
+               ) -> tuple[dict[str, list[float]], ReadReport, list[str]]:
+    header = next(reader, None)
+    if header is None:
+        raise CsvContractError(f"{path}: empty file, expected a header row with {','.join(required)}")
+    header = [h.strip() for h in header]
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise CsvContractError(
+            f"{path}: missing required column{'s' if len(missing) > 1 else ''} "
+            f"{', '.join(repr(m) for m in missing)} (header has: {', '.join(header)})")
+    present_optional = [c for c in optional if c in header]
+    idx_req = [header.index(c) for c in required]
+    idx_opt = [header.index(c) for c in present_optional]
+    cols: dict[str, list[float]] = {c: [] for c in (*required, *present_optional)}
+    width = len(header)
+    t_last = -math.inf
+    line_no = 1
+    try:
         for line_no, row in enumerate(reader, start=2):
             if not row or (len(row) == 1 and not row[0].strip()):
                 continue
@@ -131,6 +146,8 @@ def _read_table(path: Path, required: tuple[str, ...], optional: tuple[str, ...]
                 v = _parse_float(row[i])
                 cols[name].append(v if math.isfinite(v) else math.nan)
             report.rows_accepted += 1
+    except (EOFError, zlib.error, csv.Error):  # cut short: keep what was intact
+        report.skip("file truncated or corrupt after this line", line_no)
     return cols, report, present_optional
 
 

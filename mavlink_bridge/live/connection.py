@@ -155,20 +155,28 @@ class StreamLink(Link):
             pass
 
 
-def open_link(url: str, baud: int = 115200) -> Link:
-    """Open a pymavlink-style URL (see the module docstring)."""
+def link_kind(url: str) -> str:
+    """``"udpin"``, ``"udpout"``, ``"tcp"`` or ``"serial"`` for a URL :func:`open_link` accepts; raises
+    :class:`LinkError` saying which forms exist otherwise (so a command can check its URL before any work)."""
     scheme, sep, rest = url.partition(":")
-    if sep and scheme in ("udpin", "udp"):
-        return UdpLink(*_host_port(rest, url), server=True)
-    if sep and scheme in ("udpout",):
-        return UdpLink(*_host_port(rest, url), server=False)
+    if sep and scheme in ("udpin", "udp", "udpout"):
+        _host_port(rest, url)
+        return "udpout" if scheme == "udpout" else "udpin"
     if sep and scheme in ("tcp", "tcpin"):
         _host_port(rest, url)
-        return StreamLink(url, baud)
+        return "tcp"
     if url.startswith("/dev/") or url.upper().startswith("COM"):
-        return StreamLink(url, baud)
+        return "serial"
     raise LinkError(f"{url!r}: expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT "
                     "or a serial device such as /dev/ttyACM0")
+
+
+def open_link(url: str, baud: int = 115200) -> Link:
+    """Open a pymavlink-style URL (see the module docstring)."""
+    kind = link_kind(url)
+    if kind in ("udpin", "udpout"):
+        return UdpLink(*_host_port(url.partition(":")[2], url), server=kind == "udpin")
+    return StreamLink(url, baud)
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:

@@ -104,7 +104,7 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
     if fast is not None:
         s = np.array(s, dtype=np.float64)
         f64 = np.float64
-        fast.run_batch(s, np.array(c, dtype=f64), np.ascontiguousarray(t, dtype=f64),
+        fast.run_batch(s, c, np.ascontiguousarray(t, dtype=f64),
                        np.ascontiguousarray(gyro, dtype=f64), np.ascontiguousarray(accel, dtype=f64),
                        np.ascontiguousarray(airspeed, dtype=f64), np.ascontiguousarray(vel, dtype=f64),
                        q_out, rates, bias, diag)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,59 +10,25 @@ import numpy as np
 from . import kernel as K
 from ._compiled import compiled
 from .params import FilterParams
-from .quaternion import to_euler
 from .types import Attitude, FilterState, ImuSample
 
 _tuple_new = tuple.__new__
 
-__all__ = ["ComplementaryFilter", "coefficients", "initial_state_vector", "state_from_vector",
-           "state_to_vector"]
+__all__ = ["ComplementaryFilter", "coefficients", "initial_state_vector", "replace_memory", "state_from_vector",
+           "state_memory", "state_to_vector"]
 
 
-def coefficients(params: FilterParams) -> list[float]:
-    """The kernel's coefficient vector, derived once from the parameters (VQF's *Coefficients*)."""
-    p = params
-    c = [0.0] * K.N_COEF
-    c[K.C_TAU] = p.resolved_tau_s
-    c[K.C_MAX_GAP] = p.max_gap_s
-    c[K.C_HOLD_GAP] = p.hold_gap_s
-    c[K.C_TURN_ON] = 1.0 if p.turn_vertical else 0.0
-    c[K.C_TURN_RATE] = p.turn_min_rate_rad_s
-    c[K.C_TURN_CONSISTENCY] = p.turn_consistency
-    c[K.C_TURN_MIN_T] = p.turn_min_duration_s
-    c[K.C_MIN_ACCEL] = p.min_accel_norm_m_s2
-    c[K.C_PLAIN] = 1.0 if p.plain else 0.0
-    c[K.C_G] = p.gravity_m_s2
-    c[K.C_ADAPT] = 1.0 if p.adaptive_tau else 0.0
-    c[K.C_TAU_MIN] = p.effective_tau_min_s
-    c[K.C_TAU_MAX] = p.tau_max_s
-    c[K.C_ADAPT_K] = p.adapt_gain_s
-    c[K.C_RATE_FLOOR] = p.adapt_rate_floor_rad_s
-    c[K.C_STATS_WINDOW] = p.stats_window_s
-    c[K.C_BIAS_LIMIT] = p.bias_limit_rad_s
-    c[K.C_REST_WINDOW] = p.rest_window_s
-    c[K.C_REST_GYRO] = p.rest_gyro_threshold_rad_s
-    c[K.C_REST_ACCEL] = p.rest_accel_threshold_m_s2
-    c[K.C_REST_MIN] = p.rest_min_duration_s
-    c[K.C_BIAS_REST_TAU] = p.bias_rest_tau_s
-    c[K.C_BIAS_MOTION_TAU] = p.bias_motion_tau_s
-    c[K.C_GATE_ON] = 1.0 if p.gate_enabled else 0.0
-    c[K.C_GATE_WINDOW] = p.gate_window_s
-    c[K.C_GATE_RATE] = p.gate_rate_threshold_rad_s
-    c[K.C_GATE_NORM] = p.gate_norm_threshold_m_s2
-    c[K.C_GATE_RESUME] = p.gate_resume_angle_rad
-    c[K.C_GATE_RECOVERY] = p.gate_recovery_s
-    c[K.C_GATE_RECOVERY_ON] = p.gate_recovery_on_s
-    c[K.C_STARTUP_TAU] = p.startup_tau_s
-    c[K.C_AID_TIMEOUT] = p.aiding_timeout_s
-    c[K.C_AID_TAU] = p.aiding_accel_tau_s
-    c[K.C_REST_SPEED] = p.rest_max_speed_m_s
-    c[K.C_REST_TURN] = p.rest_max_tilt_change_rad
-    c[K.C_HEADING_MIN_DV] = p.heading_min_dv_m_s
-    c[K.C_HEADING_TAU] = p.heading_aiding_tau_s
-    c[K.C_HEADING_WINDOW] = p.heading_window_s
-    c[K.C_HEADING_REF_ACCEL] = p.heading_aiding_ref_accel_m_s2
-    return c
+def coefficients(params: FilterParams) -> K.Coefficients:
+    """The kernel's coefficients, derived once from the parameters (VQF's *Coefficients*): the fields of
+    :class:`~estimator.kernel.Coefficients` taken from ``params`` by name, ``tau_s`` and ``tau_min_s``
+    resolved, floats as floats (one compiled signature) and switches as booleans."""
+    derived = {"tau_s": params.resolved_tau_s, "tau_min_s": params.effective_tau_min_s,
+               "adaptive_tau": params.adaptive_tau}
+    values = {}
+    for name in K.Coefficients._fields:
+        value = derived[name] if name in derived else getattr(params, name)
+        values[name] = value if isinstance(value, bool) else float(value)
+    return K.Coefficients(**values)
 
 
 def initial_state_vector(params: FilterParams) -> list[float]:
@@ -74,11 +41,12 @@ def initial_state_vector(params: FilterParams) -> list[float]:
 
 
 _MEMORY = slice(K.S_IW, K.N_STATE)
+_DEFAULT_COEF = coefficients(FilterParams())
 _NAN = math.nan
 _ndarray = np.ndarray
 
 
-def state_to_vector(state: FilterState, coef: list[float]) -> list[float]:
+def state_to_vector(state: FilterState, coef: K.Coefficients) -> list[float]:
     """The kernel vector of a :class:`FilterState`. Without ``memory`` the gated filter's memory starts
     afresh from ``q`` (all of the attitude in the gyro path, the low-pass primed at the next sample)."""
     s = [0.0] * K.N_STATE
@@ -90,7 +58,7 @@ def state_to_vector(state: FilterState, coef: list[float]) -> list[float]:
     if state.memory is None:
         s[K.S_IW], s[K.S_IX], s[K.S_IY], s[K.S_IZ] = s[K.S_QW], s[K.S_QX], s[K.S_QY], s[K.S_QZ]
         s[K.S_AW] = 1.0
-        s[K.S_TAU] = coef[K.C_STARTUP_TAU] if coef[K.C_PLAIN] < 0.5 else coef[K.C_TAU]
+        s[K.S_TAU] = coef.tau_s if coef.plain else coef.startup_tau_s
     s[K.S_BX], s[K.S_BY], s[K.S_BZ] = (float(v) for v in state.gyro_bias_rad_s)
     s[K.S_T] = float(state.t_last_s)
     s[K.S_INIT] = 1.0 if state.initialised else 0.0
@@ -99,6 +67,29 @@ def state_to_vector(state: FilterState, coef: list[float]) -> list[float]:
     s[K.S_N_SKIPPED] = float(state.samples_skipped)
     s[K.S_N_RESETS] = float(state.resets)
     return s
+
+
+def state_memory(state: FilterState) -> dict[str, tuple[float, ...]]:
+    """A named view of ``state.memory``: slot group name (see ``estimator.kernel.STATE_LAYOUT``) -> values."""
+    if state.memory is None:
+        return {}
+    return {name: tuple(state.memory[first - K.S_IW:first - K.S_IW + size])
+            for name, first, size, _unit, _meaning in K.STATE_LAYOUT if first >= K.S_IW}
+
+
+def replace_memory(state: FilterState, **groups) -> FilterState:
+    """``state`` with the named groups of its memory replaced (names as in :func:`state_memory`)."""
+    memory = list(state.memory if state.memory is not None else state_to_vector(state, _DEFAULT_COEF)[_MEMORY])
+    layout = {name: (first, size) for name, first, size, _unit, _meaning in K.STATE_LAYOUT if first >= K.S_IW}
+    for name, values in groups.items():
+        if name not in layout:
+            raise ValueError(f"no memory group named {name!r}; expected one of {', '.join(layout)}")
+        first, size = layout[name]
+        values = [float(v) for v in (values if size > 1 else [values])]
+        if len(values) != size:
+            raise ValueError(f"memory group {name!r} holds {size} values, got {len(values)}")
+        memory[first - K.S_IW:first - K.S_IW + size] = values
+    return dataclasses.replace(state, memory=tuple(memory))
 
 
 def state_from_vector(s) -> FilterState:
@@ -143,7 +134,6 @@ class ComplementaryFilter:
         self._fast = None if fast is None else fast.step_attitude_entry
         if fast is not None:
             self._array = lambda v: np.array(v, dtype=np.float64)
-            self._coef = self._array(self._coef)
         else:
             self._array = list
         self._s = self._array(initial_state_vector(params))
@@ -160,7 +150,7 @@ class ComplementaryFilter:
     @property
     def tau_s(self) -> float:
         """The time constant in use (s), resolved from the parameters."""
-        return self._coef[K.C_TAU]
+        return self._coef.tau_s
 
     def reset(self) -> None:
         """Forget everything: the next sample initialises the attitude again."""
@@ -238,10 +228,4 @@ class ComplementaryFilter:
 
     def _attitude(self, t: float) -> Attitude:
         """The record the compiled path's ``step_attitude`` returns, built from the Python kernel's state."""
-        s = self._s
-        roll, pitch, yaw = to_euler(s[K.S_QW], s[K.S_QX], s[K.S_QY], s[K.S_QZ])
-        return _tuple_new(Attitude, (
-            t if math.isfinite(t) else s[K.S_T], s[K.S_QW], s[K.S_QX], s[K.S_QY], s[K.S_QZ], roll, pitch, yaw,
-            s[K.S_WX], s[K.S_WY], s[K.S_WZ], int(s[K.S_STATUS]), s[K.S_WEIGHT], s[K.S_TILT_ERR], s[K.S_BX],
-            s[K.S_BY], s[K.S_BZ], self._sigma, int(s[K.S_N_USED]), int(s[K.S_N_SKIPPED]), int(s[K.S_N_RESETS]),
-            s[K.S_TAU]))
+        return _tuple_new(Attitude, K.attitude_tuple(self._s, t, self._sigma))

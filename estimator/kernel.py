@@ -48,6 +48,7 @@ filters on the step ``T0``:
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 from .quaternion import (
     from_euler,
@@ -78,96 +79,112 @@ ST_TURN = Status.STEADY_TURN
 SQRT2 = math.sqrt(2.0)
 
 # ---- state layout -------------------------------------------------------------------------
-S_QW, S_QX, S_QY, S_QZ = 0, 1, 2, 3  # output attitude, body FRD -> NED
-S_BX, S_BY, S_BZ = 4, 5, 6  # gyro bias, rad/s
-S_T = 7  # timestamp of the last accepted sample, s
-S_INIT = 8  # 1.0 once initialised
-S_WEIGHT = 9  # accel weight of the last step (first-order equivalent T0 / (tau + T0); 0 if unused)
-S_TILT_ERR = 10  # angle between measured and predicted vertical before correction, rad (NaN if not computed)
-S_STATUS = 11  # Status bits of the last step
-S_N_USED = 12
-S_N_SKIPPED = 13
-S_N_RESETS = 14
-S_J_T = 62  # duration of that integral, s
-S_WX, S_WY, S_WZ = 15, 16, 17  # bias-corrected body rates of the last step, rad/s
-# gated filter memory
-S_IW, S_IX, S_IY, S_IZ = 18, 19, 20, 21  # q_I: gyro-integrated attitude (body -> almost-inertial frame I)
-S_AW, S_AX, S_AY, S_AZ = 22, 23, 24, 25  # q_A: inclination correction, I -> NED
-S_LX, S_LY, S_LZ = 26, 27, 28  # low-passed specific force in I
-S_VX, S_VY, S_VZ = 29, 30, 31  # its derivative (2nd-order filter state)
-S_LP_INIT = 32  # 1.0 once the low-pass holds a value
-S_RGX, S_RGY, S_RGZ = 33, 34, 35  # rest detection: gyro mean
-S_RAX, S_RAY, S_RAZ = 36, 37, 38  # rest detection: accelerometer mean
-S_REST_T = 39  # time the rest criterion has held, s
-S_PLIN = 40  # mean square linear acceleration, (m/s^2)^2
-S_PGYR = 41  # mean square body rate, (rad/s)^2
-S_CRX, S_CRY = 42, 43  # gate: mean correction rate (NED, horizontal), rad/s
-S_NERR = 44  # gate: mean |norm of filtered specific force - g|, m/s^2
-S_GATED = 45  # 1.0 while the gate is closed
-S_GATED_T = 46  # time closed, s
-S_FORCE_T = 47  # remaining forced-open (recovery) time, s
-S_ELAPSED = 48  # time since (re-)initialisation, s
-S_TAU = 49  # current tau of the low-pass, s
-S_AS = 50  # last airspeed, m/s
-S_AS_T = 51  # its time, s
-S_AS_DOT = 52  # filtered dV/dt, m/s^2
-S_AS_N = 53  # airspeed samples seen since initialisation
-S_GVN, S_GVE, S_GVD = 54, 55, 56  # last GPS velocity, m/s NED
-S_GV_T = 57  # its time, s
-S_JX, S_JY, S_JZ = 58, 59, 60  # integral of the specific force in I since the last velocity sample, m/s
-S_GV_N = 61  # velocity samples seen since initialisation (their interval integral is valid when >= 1)
-S_RAWN = 63  # gate: mean |norm of the (compensated) specific force - g| over the gate window, m/s^2
-S_RA0X, S_RA0Y, S_RA0Z = 64, 65, 66  # rest: accelerometer mean direction when the rest period began
-S_HEAD_KNOWN = 67  # 1.0 once velocity aiding has aligned the heading
-S_HWX, S_HWY, S_HWZ = 68, 69, 70  # heading window: specific force integrated in I, m/s
-S_HWN, S_HWE = 71, 72  # heading window: horizontal velocity change, m/s NED
-S_HW_T = 73  # heading window: duration, s
-S_TDX, S_TDY, S_TDZ = 74, 75, 76  # steady-turn vertical (body frame, down)
-S_STATUS_PREV_TURN = 77  # 1.0 when the previous step used the steady-turn vertical
-S_TURN_T = 78  # how long the steady-turn test has held, s
-N_STATE = 79
+# Declared once, here: (name, first slot, size, unit, meaning), numbered by _slots in the order written. The
+# slots up to "t_last" are what FilterState holds by name; from "q_inertial" on they are FilterState.memory
+# (see estimator.complementary.state_memory for a named view of it).
+STATE_LAYOUT: list[tuple[str, int, int, str, str]] = []
 
-# ---- coefficient layout (derived once from FilterParams) -----------------------------------
-C_TAU = 0  # plain filter: tau; gated filter: fixed tau if C_ADAPT == 0
-C_MAX_GAP = 1
-C_MIN_ACCEL = 2
-C_PLAIN = 3
-C_G = 4
-C_ADAPT = 5  # 1.0: adaptive tau
-C_TAU_MIN = 6
-C_TAU_MAX = 7
-C_ADAPT_K = 8
-C_RATE_FLOOR = 9
-C_STATS_WINDOW = 10
-C_BIAS_LIMIT = 11
-C_REST_WINDOW = 12
-C_REST_GYRO = 13
-C_REST_ACCEL = 14
-C_REST_MIN = 15
-C_BIAS_REST_TAU = 16
-C_BIAS_MOTION_TAU = 17
-C_GATE_ON = 18
-C_GATE_WINDOW = 19
-C_GATE_RATE = 20
-C_GATE_NORM = 21
-C_GATE_RESUME = 22
-C_GATE_RECOVERY = 23
-C_GATE_RECOVERY_ON = 24
-C_STARTUP_TAU = 25
-C_AID_TIMEOUT = 26
-C_AID_TAU = 27
-C_REST_SPEED = 28
-C_HEADING_MIN_DV = 29
-C_HEADING_TAU = 30
-C_HEADING_WINDOW = 31
-C_REST_TURN = 32
-C_HEADING_REF_ACCEL = 33
-C_HOLD_GAP = 34
-C_TURN_ON = 35
-C_TURN_RATE = 36
-C_TURN_CONSISTENCY = 37
-C_TURN_MIN_T = 38
-N_COEF = 39
+
+def _slots(name: str, size: int, unit: str, meaning: str):
+    """Append a group of ``size`` slots to :data:`STATE_LAYOUT`; its index (size 1) or indices."""
+    first = STATE_LAYOUT[-1][1] + STATE_LAYOUT[-1][2] if STATE_LAYOUT else 0
+    STATE_LAYOUT.append((name, first, size, unit, meaning))
+    return first if size == 1 else range(first, first + size)
+
+
+S_QW, S_QX, S_QY, S_QZ = _slots("q", 4, "1", "output attitude, body FRD -> NED")
+S_BX, S_BY, S_BZ = _slots("gyro_bias", 3, "rad/s", "gyro bias, body FRD")
+S_T = _slots("t_last", 1, "s", "timestamp of the last accepted sample")
+S_INIT = _slots("initialised", 1, "bool", "1.0 once initialised")
+S_WEIGHT = _slots("accel_weight", 1, "1", "accel weight of the last step (T0 / (tau + T0); 0 if unused)")
+S_TILT_ERR = _slots("tilt_error", 1, "rad", "measured against predicted vertical before correction (NaN: none)")
+S_STATUS = _slots("status", 1, "bits", "Status bits of the last step")
+S_N_USED = _slots("samples_used", 1, "count", "samples used")
+S_N_SKIPPED = _slots("samples_skipped", 1, "count", "samples skipped")
+S_N_RESETS = _slots("resets", 1, "count", "(re-)initialisations")
+S_WX, S_WY, S_WZ = _slots("rates", 3, "rad/s", "bias-corrected body rates of the last step")
+# the gated filter's memory
+S_IW, S_IX, S_IY, S_IZ = _slots("q_inertial", 4, "1", "q_I: gyro-integrated attitude, body -> almost-inertial I")
+S_AW, S_AX, S_AY, S_AZ = _slots("q_incline", 4, "1", "q_A: inclination (and heading) correction, I -> NED")
+S_LX, S_LY, S_LZ = _slots("lp", 3, "m/s^2", "low-passed specific force in I")
+S_VX, S_VY, S_VZ = _slots("lp_rate", 3, "m/s^3", "its derivative (2nd-order filter state)")
+S_LP_INIT = _slots("lp_primed", 1, "bool", "1.0 once the low-pass holds a value")
+S_RGX, S_RGY, S_RGZ = _slots("rest_gyro", 3, "rad/s", "rest detection: gyro mean")
+S_RAX, S_RAY, S_RAZ = _slots("rest_accel", 3, "m/s^2", "rest detection: accelerometer mean")
+S_RA0X, S_RA0Y, S_RA0Z = _slots("rest_accel0", 3, "m/s^2", "rest: accelerometer mean when the rest period began")
+S_REST_T = _slots("rest_t", 1, "s", "time the rest criterion has held")
+S_PLIN = _slots("lin_ms", 1, "(m/s^2)^2", "mean square linear acceleration")
+S_PGYR = _slots("rate_ms", 1, "(rad/s)^2", "mean square body rate")
+S_CRX, S_CRY = _slots("gate_rate", 2, "rad/s", "gate: mean correction rate (NED, horizontal)")
+S_NERR = _slots("gate_norm_err", 1, "m/s^2", "gate: mean |norm of filtered specific force - g|")
+S_RAWN = _slots("gate_raw_norm_err", 1, "m/s^2", "gate: mean |norm of compensated specific force - g|")
+S_GATED = _slots("gated", 1, "bool", "1.0 while the gate is closed")
+S_GATED_T = _slots("gated_t", 1, "s", "time closed")
+S_FORCE_T = _slots("recovery_t", 1, "s", "remaining forced-open (recovery) time")
+S_ELAPSED = _slots("elapsed", 1, "s", "time since (re-)initialisation (or since the low-pass restarted)")
+S_TAU = _slots("tau", 1, "s", "current tau of the low-pass")
+S_AS = _slots("airspeed", 1, "m/s", "last airspeed")
+S_AS_T = _slots("airspeed_t", 1, "s", "its time")
+S_AS_DOT = _slots("airspeed_rate", 1, "m/s^2", "filtered dV/dt")
+S_AS_N = _slots("airspeed_n", 1, "count", "airspeed samples seen since initialisation")
+S_GVN, S_GVE, S_GVD = _slots("vel", 3, "m/s", "last GPS velocity, NED")
+S_GV_T = _slots("vel_t", 1, "s", "its time")
+S_GV_N = _slots("vel_n", 1, "count", "velocity samples since initialisation (the interval is valid when >= 1)")
+S_JX, S_JY, S_JZ = _slots("interval", 3, "m/s", "specific force integrated in I since the last velocity sample")
+S_J_T = _slots("interval_t", 1, "s", "duration of that integral")
+S_HEAD_KNOWN = _slots("heading_known", 1, "bool", "1.0 once velocity aiding has aligned the heading")
+S_HWX, S_HWY, S_HWZ = _slots("heading_window", 3, "m/s", "heading window: specific force integrated in I")
+S_HWN, S_HWE = _slots("heading_window_dv", 2, "m/s", "heading window: horizontal velocity change, NED")
+S_HW_T = _slots("heading_window_t", 1, "s", "heading window: duration")
+S_TDX, S_TDY, S_TDZ = _slots("turn_down", 3, "1", "steady-turn vertical (body frame, down)")
+S_TURN_T = _slots("turn_t", 1, "s", "how long the steady-turn test has held")
+N_STATE = STATE_LAYOUT[-1][1] + STATE_LAYOUT[-1][2]
+
+
+class Coefficients(NamedTuple):
+    """What the kernel reads of :class:`~estimator.FilterParams`, with its field names (derived once per
+    filter, as VQF's *Coefficients*): the resolved ``tau_s`` and ``tau_min_s``, floats as floats and switches
+    as booleans. A NamedTuple compiles under numba as a struct, so the source stays the same in both."""
+
+    tau_s: float
+    max_gap_s: float
+    hold_gap_s: float
+    min_accel_norm_m_s2: float
+    plain: bool
+    gravity_m_s2: float
+    adaptive_tau: bool
+    tau_min_s: float
+    tau_max_s: float
+    adapt_gain_s: float
+    adapt_rate_floor_rad_s: float
+    stats_window_s: float
+    bias_limit_rad_s: float
+    rest_window_s: float
+    rest_gyro_threshold_rad_s: float
+    rest_accel_threshold_m_s2: float
+    rest_min_duration_s: float
+    rest_max_tilt_change_rad: float
+    rest_max_speed_m_s: float
+    bias_rest_tau_s: float
+    bias_motion_tau_s: float
+    gate_enabled: bool
+    gate_window_s: float
+    gate_rate_threshold_rad_s: float
+    gate_norm_threshold_m_s2: float
+    gate_resume_angle_rad: float
+    gate_recovery_s: float
+    gate_recovery_on_s: float
+    startup_tau_s: float
+    aiding_timeout_s: float
+    aiding_accel_tau_s: float
+    turn_vertical: bool
+    turn_min_rate_rad_s: float
+    turn_consistency: float
+    turn_min_duration_s: float
+    heading_window_s: float
+    heading_min_dv_m_s: float
+    heading_aiding_tau_s: float
+    heading_aiding_ref_accel_m_s2: float
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -185,57 +202,43 @@ def _tilt_angle(sin_a: float, cos_a: float) -> float:
     return math.atan2(sin_a, cos_a)
 
 
+def _set_q(s, i: int, w: float, x: float, y: float, z: float) -> None:
+    s[i] = w
+    s[i + 1] = x
+    s[i + 2] = y
+    s[i + 3] = z
+
+
+def _set3(s, i: int, x: float, y: float, z: float) -> None:
+    s[i] = x
+    s[i + 1] = y
+    s[i + 2] = z
+
+
 def _reset(s, c, gx: float, gy: float, gz: float, ax: float, ay: float, az: float) -> None:
     """(Re-)initialise: tilt from the accelerometer (theory sec. 1), heading kept; filter memory cleared."""
     roll = math.atan2(-ay, -az)
     pitch = math.atan2(ax, math.sqrt(ay * ay + az * az))
     yaw = to_euler(s[S_QW], s[S_QX], s[S_QY], s[S_QZ])[2] if s[S_INIT] > 0.5 else 0.0
     qw, qx, qy, qz = from_euler(roll, pitch, yaw)
-    s[S_QW] = qw
-    s[S_QX] = qx
-    s[S_QY] = qy
-    s[S_QZ] = qz
-    s[S_IW] = qw
-    s[S_IX] = qx
-    s[S_IY] = qy
-    s[S_IZ] = qz
-    s[S_AW] = 1.0
-    s[S_AX] = 0.0
-    s[S_AY] = 0.0
-    s[S_AZ] = 0.0
+    _set_q(s, S_QW, qw, qx, qy, qz)
+    _set_q(s, S_IW, qw, qx, qy, qz)
+    _set_q(s, S_AW, 1.0, 0.0, 0.0, 0.0)
     fx, fy, fz = rotate_body_to_earth(qw, qx, qy, qz, ax, ay, az)
-    s[S_LX] = fx
-    s[S_LY] = fy
-    s[S_LZ] = fz
-    s[S_VX] = 0.0
-    s[S_VY] = 0.0
-    s[S_VZ] = 0.0
+    _set3(s, S_LX, fx, fy, fz)
+    _set3(s, S_VX, 0.0, 0.0, 0.0)
     s[S_LP_INIT] = 1.0
-    s[S_RGX] = gx
-    s[S_RGY] = gy
-    s[S_RGZ] = gz
-    s[S_RAX] = ax
-    s[S_RAY] = ay
-    s[S_RAZ] = az
-    s[S_REST_T] = 0.0
-    s[S_PLIN] = 0.0
-    s[S_PGYR] = 0.0
-    s[S_CRX] = 0.0
-    s[S_CRY] = 0.0
-    s[S_NERR] = 0.0
-    s[S_RAWN] = 0.0
-    s[S_GATED] = 0.0
-    s[S_GATED_T] = 0.0
-    s[S_FORCE_T] = 0.0
-    s[S_ELAPSED] = 0.0
-    s[S_TAU] = c[C_STARTUP_TAU] if c[C_PLAIN] < 0.5 else c[C_TAU]
-    s[S_AS_N] = 0.0
-    s[S_AS_DOT] = 0.0
-    s[S_GV_N] = 0.0
-    s[S_JX] = 0.0
-    s[S_JY] = 0.0
-    s[S_JZ] = 0.0
-    s[S_J_T] = 0.0
+    _set3(s, S_RGX, gx, gy, gz)
+    _set3(s, S_RAX, ax, ay, az)
+    for i in (S_REST_T, S_PLIN, S_PGYR, S_CRX, S_CRY, S_NERR, S_RAWN, S_GATED, S_GATED_T, S_FORCE_T, S_ELAPSED,
+              S_AS_N, S_AS_DOT, S_GV_N, S_JX, S_JY, S_JZ, S_J_T):
+        s[i] = 0.0
+    s[S_TAU] = c.startup_tau_s if not c.plain else c.tau_s
+
+
+def _finish(s, status: int) -> int:
+    s[S_STATUS] = status
+    return status
 
 
 def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
@@ -250,95 +253,79 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
     if not (math.isfinite(t) and math.isfinite(gx) and math.isfinite(gy) and math.isfinite(gz)
             and math.isfinite(ax) and math.isfinite(ay) and math.isfinite(az)):
         s[S_N_SKIPPED] += 1.0
-        status = ST_SKIPPED_BAD_INPUT | (ST_INITIALISED if initialised else 0)
-        s[S_STATUS] = status
-        return status
+        return _finish(s, ST_SKIPPED_BAD_INPUT | (ST_INITIALISED if initialised else 0))
 
     accel_norm = math.sqrt(ax * ax + ay * ay + az * az)
-    accel_ok = accel_norm > c[C_MIN_ACCEL] and accel_norm > 0.0
-
+    accel_ok = accel_norm > c.min_accel_norm_m_s2 and accel_norm > 0.0
     gap = t - s[S_T]
-    hold = False
-    if initialised and c[C_MAX_GAP] < gap <= c[C_HOLD_GAP] and accel_ok:
-        # A gap too long to integrate. If the specific force (less the airspeed's omega x v, when known) is
-        # gravity alone by its norm, it gives the tilt as at start-up; if not (a turn, a pull-up), one sample
-        # points to the apparent vertical and the attitude before the gap is the better guess: hold it.
-        fy = ay
-        fz = az
-        v = airspeed
-        if not math.isfinite(v) and s[S_AS_N] > 0.5 and 0.0 <= t - s[S_AS_T] <= c[C_AID_TIMEOUT] + gap:
-            v = s[S_AS]
-        if c[C_PLAIN] < 0.5 and math.isfinite(v):
-            fy = ay - (gz - s[S_BZ]) * v
-            fz = az + (gy - s[S_BY]) * v
-        if abs(math.sqrt(ax * ax + fy * fy + fz * fz) - c[C_G]) < c[C_GATE_NORM]:
-            ay = fy
-            az = fz
-        else:
-            hold = True
-    if hold:
-        # hold the attitude and the filter memory, and go on from this sample without integrating the gap
-        s[S_T] = t
-        s[S_N_USED] += 1.0
-        s[S_WX] = gx - s[S_BX]
-        s[S_WY] = gy - s[S_BY]
-        s[S_WZ] = gz - s[S_BZ]
-        s[S_J_T] = 0.0  # the velocity interval in progress is broken: start it again at the next fix
-        s[S_JX] = 0.0
-        s[S_JY] = 0.0
-        s[S_JZ] = 0.0
-        s[S_GV_N] = 0.0
-        s[S_HW_T] = 0.0
-        s[S_HWX] = 0.0
-        s[S_HWY] = 0.0
-        s[S_HWZ] = 0.0
-        s[S_HWN] = 0.0
-        s[S_HWE] = 0.0
-        _note_airspeed(s, c, t, airspeed)
-        status = ST_INITIALISED | ST_GAP_HELD
-        s[S_STATUS] = status
-        return status
-    if not initialised or gap > c[C_MAX_GAP] or gap < -c[C_MAX_GAP]:
+    if initialised and c.max_gap_s < gap <= c.hold_gap_s and accel_ok:
+        hold, ay, az = _gap_vertical(s, c, t, gap, gy, gz, ax, ay, az, airspeed)
+        if hold:
+            _hold_across_gap(s, c, t, gx, gy, gz, airspeed)
+            return _finish(s, ST_INITIALISED | ST_GAP_HELD)
+    if not initialised or gap > c.max_gap_s or gap < -c.max_gap_s:
         # First sample, a gap (not held), or time jumped back (reboot).
         if not accel_ok:
             s[S_N_SKIPPED] += 1.0
-            status = ST_ACCEL_UNUSABLE | (ST_INITIALISED if initialised else 0)
-            s[S_STATUS] = status
-            return status
-        _reset(s, c, gx, gy, gz, ax, ay, az)
-        s[S_T] = t
-        s[S_INIT] = 1.0
-        s[S_N_USED] += 1.0
-        s[S_N_RESETS] += 1.0
-        s[S_WX] = gx - s[S_BX]
-        s[S_WY] = gy - s[S_BY]
-        s[S_WZ] = gz - s[S_BZ]
-        _note_airspeed(s, c, t, airspeed)
-        if math.isfinite(vn) and math.isfinite(ve) and math.isfinite(vd):
-            s[S_GVN] = vn
-            s[S_GVE] = ve
-            s[S_GVD] = vd
-            s[S_GV_T] = t
-            s[S_GV_N] = 1.0
-        status = ST_INITIALISED | ST_RESET
-        s[S_STATUS] = status
-        return status
-
-    dt = t - s[S_T]
-    if dt <= 0.0:
+            return _finish(s, ST_ACCEL_UNUSABLE | (ST_INITIALISED if initialised else 0))
+        _initialise(s, c, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd)
+        return _finish(s, ST_INITIALISED | ST_RESET)
+    if gap <= 0.0:
         s[S_N_SKIPPED] += 1.0
-        status = ST_INITIALISED | ST_SKIPPED_TIME
-        s[S_STATUS] = status
-        return status
+        return _finish(s, ST_INITIALISED | ST_SKIPPED_TIME)
 
-    if c[C_PLAIN] > 0.5:
-        status = _plain_update(s, c, dt, gx, gy, gz, ax, ay, az, accel_norm, accel_ok)
+    if c.plain:
+        status = _plain_update(s, c, gap, gx, gy, gz, ax, ay, az, accel_norm, accel_ok)
     else:
-        status = _gated_update(s, c, t, dt, gx, gy, gz, ax, ay, az, accel_ok, airspeed, vn, ve, vd)
+        status = _gated_update(s, c, t, gap, gx, gy, gz, ax, ay, az, accel_ok, airspeed, vn, ve, vd)
     s[S_T] = t
     s[S_N_USED] += 1.0
-    s[S_STATUS] = status
-    return status
+    return _finish(s, status)
+
+
+def _gap_vertical(s, c, t: float, gap: float, gy: float, gz: float, ax: float, ay: float, az: float,
+                  airspeed: float):
+    """A gap too long to integrate. If the specific force (less the airspeed's omega x v, when known) is
+    gravity alone by its norm, it gives the tilt as at start-up; if not (a turn, a pull-up), one sample points
+    to the apparent vertical and the attitude before the gap is the better guess: hold it. Returns
+    (hold, ay, az) with the compensated components when not held."""
+    fy = ay
+    fz = az
+    v = airspeed
+    if not math.isfinite(v) and s[S_AS_N] > 0.5 and 0.0 <= t - s[S_AS_T] <= c.aiding_timeout_s + gap:
+        v = s[S_AS]
+    if not c.plain and math.isfinite(v):
+        fy = ay - (gz - s[S_BZ]) * v
+        fz = az + (gy - s[S_BY]) * v
+    if abs(math.sqrt(ax * ax + fy * fy + fz * fz) - c.gravity_m_s2) < c.gate_norm_threshold_m_s2:
+        return False, fy, fz
+    return True, ay, az
+
+
+def _hold_across_gap(s, c, t: float, gx: float, gy: float, gz: float, airspeed: float) -> None:
+    """Hold the attitude and the filter memory, and go on from this sample without integrating the gap; the
+    velocity interval and heading window in progress are broken, so they start again at the next fix."""
+    s[S_T] = t
+    s[S_N_USED] += 1.0
+    _set3(s, S_WX, gx - s[S_BX], gy - s[S_BY], gz - s[S_BZ])
+    for i in (S_J_T, S_JX, S_JY, S_JZ, S_GV_N, S_HW_T, S_HWX, S_HWY, S_HWZ, S_HWN, S_HWE):
+        s[i] = 0.0
+    _note_airspeed(s, c, t, airspeed)
+
+
+def _initialise(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
+                airspeed: float, vn: float, ve: float, vd: float) -> None:
+    _reset(s, c, gx, gy, gz, ax, ay, az)
+    s[S_T] = t
+    s[S_INIT] = 1.0
+    s[S_N_USED] += 1.0
+    s[S_N_RESETS] += 1.0
+    _set3(s, S_WX, gx - s[S_BX], gy - s[S_BY], gz - s[S_BZ])
+    _note_airspeed(s, c, t, airspeed)
+    if math.isfinite(vn) and math.isfinite(ve) and math.isfinite(vd):
+        _set3(s, S_GVN, vn, ve, vd)
+        s[S_GV_T] = t
+        s[S_GV_N] = 1.0
 
 
 def _plain_update(s, c, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
@@ -358,7 +345,7 @@ def _plain_update(s, c, dt: float, gx: float, gy: float, gz: float, ax: float, a
         # ... and the rotation onto (0, 0, -1): axis e x (0,0,-1) = (-ey, ex, 0), angle atan2(|e x d|, e . d)
         sin_err = math.sqrt(ex * ex + ey * ey)
         err = math.atan2(sin_err, -ez)
-        weight = dt / (c[C_TAU] + dt)  # 1 - k, eq. (8)
+        weight = dt / (c.tau_s + dt)  # 1 - k, eq. (8)
         if sin_err > 1e-15:
             half = 0.5 * weight * err
             sh = math.sin(half) / sin_err
@@ -385,8 +372,8 @@ def _note_airspeed(s, c, t: float, airspeed: float) -> None:
     if math.isfinite(airspeed):
         if s[S_AS_N] > 0.5 and t - s[S_AS_T] > 0.0:
             dt_a = t - s[S_AS_T]
-            if dt_a <= c[C_AID_TIMEOUT]:
-                k = dt_a / (c[C_AID_TAU] + dt_a)
+            if dt_a <= c.aiding_timeout_s:
+                k = dt_a / (c.aiding_accel_tau_s + dt_a)
                 s[S_AS_DOT] += k * ((airspeed - s[S_AS]) / dt_a - s[S_AS_DOT])
             else:
                 s[S_AS_DOT] = 0.0
@@ -398,11 +385,11 @@ def _note_airspeed(s, c, t: float, airspeed: float) -> None:
 def _bias_at_rest(s, c, dt: float, at_rest: bool) -> None:
     """6a. At rest the bias follows the mean gyro; every estimate is bounded by ``bias_limit_rad_s``."""
     if at_rest:
-        kb = dt / (c[C_BIAS_REST_TAU] + dt)
+        kb = dt / (c.bias_rest_tau_s + dt)
         s[S_BX] += kb * (s[S_RGX] - s[S_BX])
         s[S_BY] += kb * (s[S_RGY] - s[S_BY])
         s[S_BZ] += kb * (s[S_RGZ] - s[S_BZ])
-    blim = c[C_BIAS_LIMIT]
+    blim = c.bias_limit_rad_s
     s[S_BX] = _clip(s[S_BX], -blim, blim)
     s[S_BY] = _clip(s[S_BY], -blim, blim)
     s[S_BZ] = _clip(s[S_BZ], -blim, blim)
@@ -417,18 +404,18 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float) -> bool:
     ``heading_min_dv_m_s`` aligns the heading outright (the gyro's yaw starts at 0 whatever the vehicle's
     heading); later ones correct it with time constant ``heading_aiding_tau_s``. Without this, the heading
     error rotates the subtracted acceleration and leaves a tilt error of about ``(a / g) * heading error``."""
-    if c[C_HEADING_MIN_DV] <= 0.0:  # switched off: the gyro's heading is taken as it is
+    if c.heading_min_dv_m_s <= 0.0:  # switched off: the gyro's heading is taken as it is
         s[S_HEAD_KNOWN] = 1.0
-        return
+        return False
     s[S_HWX] += s[S_JX]
     s[S_HWY] += s[S_JY]
     s[S_HWZ] += s[S_JZ]
     s[S_HWN] += dvn
     s[S_HWE] += dve
     s[S_HW_T] += dt_j
-    limit = c[C_HEADING_MIN_DV]
+    limit = c.heading_min_dv_m_s
     skip = s[S_HEAD_KNOWN] < 0.5 and s[S_HWN] * s[S_HWN] + s[S_HWE] * s[S_HWE] > limit * limit / 9.0
-    if s[S_HW_T] < c[C_HEADING_WINDOW]:
+    if s[S_HW_T] < c.heading_window_s:
         return skip
     mx, my, _mz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_HWX], s[S_HWY], s[S_HWZ])
     ex = s[S_HWN]
@@ -448,7 +435,7 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float) -> bool:
         # the measurement's noise falls with the acceleration (information ~ a_h^2): the time constant is
         # heading_aiding_tau_s at heading_aiding_ref_accel_m_s2 and scales with (a_ref / a_h)^2
         a_h2 = (ex * ex + ey * ey) / (window * window)
-        tau_h = c[C_HEADING_TAU] * c[C_HEADING_REF_ACCEL] * c[C_HEADING_REF_ACCEL] / a_h2
+        tau_h = c.heading_aiding_tau_s * c.heading_aiding_ref_accel_m_s2 * c.heading_aiding_ref_accel_m_s2 / a_h2
         dpsi *= window / (tau_h + window)
     s[S_HEAD_KNOWN] = 1.0
     half = 0.5 * dpsi
@@ -473,7 +460,7 @@ def _steady_turn_vertical(s, c, g: float, gx: float, gy: float, gz: float, dt: f
     wy = s[S_RGY] - s[S_BY]
     wz = s[S_RGZ] - s[S_BZ]
     w2 = wx * wx + wy * wy + wz * wz
-    if w2 < c[C_TURN_RATE] * c[C_TURN_RATE]:
+    if w2 < c.turn_min_rate_rad_s * c.turn_min_rate_rad_s:
         s[S_TURN_T] = 0.0
         return False
     dgx = gx - s[S_RGX]
@@ -486,7 +473,7 @@ def _steady_turn_vertical(s, c, g: float, gx: float, gy: float, gz: float, dt: f
     ay = s[S_RAY]
     az = s[S_RAZ]
     a = math.sqrt(ax * ax + ay * ay + az * az)
-    if a < g * (1.0 + c[C_TURN_CONSISTENCY]):  # about wings level: the accelerometer is right as it is
+    if a < g * (1.0 + c.turn_consistency):  # about wings level: the accelerometer is right as it is
         s[S_TURN_T] = 0.0
         return False
     w = math.sqrt(w2)
@@ -495,11 +482,11 @@ def _steady_turn_vertical(s, c, g: float, gx: float, gy: float, gz: float, dt: f
     if cos_axis < 0.0:  # a left turn: the rate points up
         sign = -1.0
         cos_axis = -cos_axis
-    if abs(cos_axis - g / a) > c[C_TURN_CONSISTENCY]:
+    if abs(cos_axis - g / a) > c.turn_consistency:
         s[S_TURN_T] = 0.0
         return False
     s[S_TURN_T] += dt
-    if s[S_TURN_T] < c[C_TURN_MIN_T]:  # a turn is steady for a while: a hand or a gust is not
+    if s[S_TURN_T] < c.turn_min_duration_s:  # a turn is steady for a while: a hand or a gust is not
         return False
     s[S_TDX] = sign * wx / w
     s[S_TDY] = sign * wy / w
@@ -507,24 +494,21 @@ def _steady_turn_vertical(s, c, g: float, gx: float, gy: float, gz: float, dt: f
     return True
 
 
-def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
-                  accel_ok: bool, airspeed: float, vn: float, ve: float, vd: float) -> int:
-    """The default filter (see the module docstring, steps 1-6)."""
-    g = c[C_G]
-    blim = c[C_BIAS_LIMIT]
-    status = ST_INITIALISED
-    s[S_ELAPSED] += dt
-    dt_sample = dt
-
-    # rest detection: gyro and accelerometer steady around their means over rest_window_s
-    kr = dt / (c[C_REST_WINDOW] + dt)
+def _rest_detect(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
+                 accel_ok: bool) -> bool:
+    """Rest: gyro and accelerometer steady around their means over ``rest_window_s``, the mean specific force
+    gravity alone, aiding (when there is any) showing no motion, and the vertical not turning; for
+    ``rest_min_duration_s``. Returns True at rest (the bias may then be learnt from the mean gyro)."""
+    g = c.gravity_m_s2
+    blim = c.bias_limit_rad_s
+    kr = dt / (c.rest_window_s + dt)
     s[S_RGX] += kr * (gx - s[S_RGX])
     s[S_RGY] += kr * (gy - s[S_RGY])
     s[S_RGZ] += kr * (gz - s[S_RGZ])
     dgx = gx - s[S_RGX]
     dgy = gy - s[S_RGY]
     dgz = gz - s[S_RGZ]
-    still = (dgx * dgx + dgy * dgy + dgz * dgz) < c[C_REST_GYRO] * c[C_REST_GYRO]
+    still = (dgx * dgx + dgy * dgy + dgz * dgz) < c.rest_gyro_threshold_rad_s * c.rest_gyro_threshold_rad_s
     still = still and abs(s[S_RGX]) < blim and abs(s[S_RGY]) < blim and abs(s[S_RGZ]) < blim
     if accel_ok:
         s[S_RAX] += kr * (ax - s[S_RAX])
@@ -533,158 +517,130 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
         dax = ax - s[S_RAX]
         day = ay - s[S_RAY]
         daz = az - s[S_RAZ]
-        still = still and (dax * dax + day * day + daz * daz) < c[C_REST_ACCEL] * c[C_REST_ACCEL]
+        still = still and (dax * dax + day * day + daz * daz) < c.rest_accel_threshold_m_s2 ** 2
         # a steady coordinated turn is steady too: at rest the mean specific force is gravity alone
         mean_norm = math.sqrt(s[S_RAX] * s[S_RAX] + s[S_RAY] * s[S_RAY] + s[S_RAZ] * s[S_RAZ])
-        still = still and abs(mean_norm - g) < c[C_REST_ACCEL]
+        still = still and abs(mean_norm - g) < c.rest_accel_threshold_m_s2
     else:
         still = False
-    # and a vehicle that aiding shows moving is not at rest (a shallow turn keeps |f| near g)
-    if s[S_AS_N] > 0.5 and t - s[S_AS_T] <= c[C_AID_TIMEOUT] and abs(s[S_AS]) > c[C_REST_SPEED]:
-        still = False
-    if s[S_GV_N] > 0.5 and t - s[S_GV_T] <= c[C_AID_TIMEOUT] and (
-            s[S_GVN] * s[S_GVN] + s[S_GVE] * s[S_GVE] + s[S_GVD] * s[S_GVD]) > c[C_REST_SPEED] * c[C_REST_SPEED]:
-        still = False
-    # and the vertical must not turn while the gyro mean is learnt: a slow, smooth rotation (a vehicle settling
-    # on its gear, a hand tilting a board) passes the steadiness tests, but it turns the accelerometer mean too
+    still = still and not _aiding_shows_motion(s, c, t)
     if still:
-        if s[S_REST_T] <= 0.0:
-            s[S_RA0X] = s[S_RAX]
-            s[S_RA0Y] = s[S_RAY]
-            s[S_RA0Z] = s[S_RAZ]
-        else:
-            cx = s[S_RAY] * s[S_RA0Z] - s[S_RAZ] * s[S_RA0Y]
-            cy = s[S_RAZ] * s[S_RA0X] - s[S_RAX] * s[S_RA0Z]
-            cz = s[S_RAX] * s[S_RA0Y] - s[S_RAY] * s[S_RA0X]
-            dot = s[S_RAX] * s[S_RA0X] + s[S_RAY] * s[S_RA0Y] + s[S_RAZ] * s[S_RA0Z]
-            if math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot) > c[C_REST_TURN]:
-                s[S_RA0X] = s[S_RAX]
-                s[S_RA0Y] = s[S_RAY]
-                s[S_RA0Z] = s[S_RAZ]
-                s[S_REST_T] = 0.0
+        _rest_direction_steady(s, c)
     s[S_REST_T] = s[S_REST_T] + dt if still else 0.0
-    at_rest = s[S_REST_T] >= c[C_REST_MIN]
-    if at_rest:
-        status |= ST_AT_REST
+    return s[S_REST_T] >= c.rest_min_duration_s
 
-    # 1. gyro path into the almost-inertial frame I
+
+def _aiding_shows_motion(s, c, t: float) -> bool:
+    """A vehicle that airspeed or GPS shows moving is not at rest (a shallow turn keeps |f| near g)."""
+    vmax = c.rest_max_speed_m_s
+    if s[S_AS_N] > 0.5 and t - s[S_AS_T] <= c.aiding_timeout_s and abs(s[S_AS]) > vmax:
+        return True
+    return s[S_GV_N] > 0.5 and t - s[S_GV_T] <= c.aiding_timeout_s and (
+        s[S_GVN] * s[S_GVN] + s[S_GVE] * s[S_GVE] + s[S_GVD] * s[S_GVD]) > vmax * vmax
+
+
+def _rest_direction_steady(s, c) -> None:
+    """The vertical must not turn while the gyro mean is learnt: a slow, smooth rotation (a vehicle settling
+    on its gear, a hand tilting a board) passes the steadiness tests, but it turns the accelerometer mean too.
+    Restarts the rest period when the mean has turned by more than ``rest_max_tilt_change_rad``."""
+    if s[S_REST_T] <= 0.0:
+        _set3(s, S_RA0X, s[S_RAX], s[S_RAY], s[S_RAZ])
+        return
+    cx = s[S_RAY] * s[S_RA0Z] - s[S_RAZ] * s[S_RA0Y]
+    cy = s[S_RAZ] * s[S_RA0X] - s[S_RAX] * s[S_RA0Z]
+    cz = s[S_RAX] * s[S_RA0Y] - s[S_RAY] * s[S_RA0X]
+    dot = s[S_RAX] * s[S_RA0X] + s[S_RAY] * s[S_RA0Y] + s[S_RAZ] * s[S_RA0Z]
+    if math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), dot) > c.rest_max_tilt_change_rad:
+        _set3(s, S_RA0X, s[S_RAX], s[S_RAY], s[S_RAZ])
+        s[S_REST_T] = 0.0
+
+
+def _gyro_path(s, dt: float, gx: float, gy: float, gz: float):
+    """1. ``q_I <- q_I * exp((omega - b) dt / 2)``; returns q_I and the bias-corrected rates."""
     wx = gx - s[S_BX]
     wy = gy - s[S_BY]
     wz = gz - s[S_BZ]
     dw, dx, dy, dz = rotation_vector_to_quat(wx * dt, wy * dt, wz * dt)
     iw, ix, iy, iz = renormalize(*multiply(s[S_IW], s[S_IX], s[S_IY], s[S_IZ], dw, dx, dy, dz))
-    s[S_IW] = iw
-    s[S_IX] = ix
-    s[S_IY] = iy
-    s[S_IZ] = iz
-    s[S_WX] = wx
-    s[S_WY] = wy
-    s[S_WZ] = wz
-    qw, qx, qy, qz = multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz)
+    _set_q(s, S_IW, iw, ix, iy, iz)
+    _set3(s, S_WX, wx, wy, wz)
+    return iw, ix, iy, iz, wx, wy, wz
 
-    # 2. aiding: remove the known kinematic acceleration from the specific force
-    _note_airspeed(s, c, t, airspeed)
-    new_fix = math.isfinite(vn) and math.isfinite(ve) and math.isfinite(vd)
-    velocity_aided = s[S_GV_N] > 0.5 and t - s[S_GV_T] <= c[C_AID_TIMEOUT]
-    fx, fy, fz = ax, ay, az
-    dt_lp = dt  # the step of the low-pass (and of everything after it)
-    skip_interval = False
-    if velocity_aided:
-        # Velocity (GPS) aiding without differentiation: between two velocity samples the specific force
-        # integrated in I equals q_A^-1 (dv) plus the gravity part; so the gravity part over the interval is
-        # known exactly, and the low-pass takes one step per velocity sample with that interval's mean.
-        if accel_ok:
-            jx, jy, jz = rotate_body_to_earth(iw, ix, iy, iz, ax, ay, az)
-            s[S_JX] += jx * dt
-            s[S_JY] += jy * dt
-            s[S_JZ] += jz * dt
-            s[S_J_T] += dt
-        if not new_fix or s[S_J_T] <= 0.0:
-            s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
-            _bias_at_rest(s, c, dt, at_rest)
-            return status | ST_AIDED_VELOCITY
-        dt_lp = s[S_J_T]
-        skip_interval = _heading_from_velocity(s, c, dt_lp, vn - s[S_GVN], ve - s[S_GVE])
-        dvn = vn - s[S_GVN]
-        dve = ve - s[S_GVE]
-        if s[S_HEAD_KNOWN] < 0.5:
-            # Heading not known yet: the horizontal velocity change cannot be placed in our frame, so only the
-            # vertical part is compensated (a sustained horizontal acceleration keeps the interval out, above)
-            dvn = 0.0
-            dve = 0.0
-        dvx, dvy, dvz = rotate_body_to_earth(s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ], dvn, dve, vd - s[S_GVD])
-        lx = (s[S_JX] - dvx) / dt_lp
-        ly = (s[S_JY] - dvy) / dt_lp
-        lz = (s[S_JZ] - dvz) / dt_lp
-        status |= ST_AIDED_VELOCITY
-    else:
-        if s[S_AS_N] > 0.5 and t - s[S_AS_T] <= c[C_AID_TIMEOUT]:
-            v = s[S_AS]
-            # a_body = dV/dt x + omega x (V, 0, 0) = (dV/dt, r V, -q V)
-            fx -= s[S_AS_DOT]
-            fy -= wz * v
-            fz += wy * v
-            status |= ST_AIDED_AIRSPEED
-        elif c[C_TURN_ON] > 0.5 and accel_ok and _steady_turn_vertical(s, c, g, gx, gy, gz, dt_sample):
-            # unaided, in a steady level turn: the vertical is the rotation axis (see _steady_turn_vertical)
-            fx = s[S_TDX] * -g
-            fy = s[S_TDY] * -g
-            fz = s[S_TDZ] * -g
-            status |= ST_TURN
-            s[S_STATUS_PREV_TURN] = 1.0
-        else:
-            s[S_STATUS_PREV_TURN] = 0.0
-        lx, ly, lz = rotate_body_to_earth(iw, ix, iy, iz, fx, fy, fz)
-    if new_fix:
-        s[S_GVN] = vn
-        s[S_GVE] = ve
-        s[S_GVD] = vd
-        s[S_GV_T] = t
-        s[S_GV_N] += 1.0
-        s[S_JX] = 0.0
-        s[S_JY] = 0.0
-        s[S_JZ] = 0.0
-        s[S_J_T] = 0.0
-    if skip_interval:
-        s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
-        _bias_at_rest(s, c, dt_sample, at_rest)
-        return status
 
-    f_norm = math.sqrt(lx * lx + ly * ly + lz * lz)
-    if accel_ok:  # the gate's mean |norm - g| of the compensated specific force, over this step (or interval)
-        kq = dt_lp / (c[C_GATE_WINDOW] + dt_lp)
-        s[S_RAWN] += kq * (abs(f_norm - g) - s[S_RAWN])
-    if not ((accel_ok or velocity_aided) and f_norm > c[C_MIN_ACCEL]):
-        s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
-        _bias_at_rest(s, c, dt, at_rest)
-        return status | ST_ACCEL_UNUSABLE
+def _gyro_only(s, c, qw: float, qx: float, qy: float, qz: float, dt: float, at_rest: bool, status: int) -> int:
+    """End a step without an accelerometer correction: the propagated attitude, the rest bias."""
+    _set_q(s, S_QW, *normalize(qw, qx, qy, qz))
+    _bias_at_rest(s, c, dt, at_rest)
+    return status
 
-    # instantaneous disagreement between measured and predicted vertical (diagnostic)
-    ex, ey, ez = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], lx, ly, lz)
-    s[S_TILT_ERR] = _tilt_angle(math.sqrt(ex * ex + ey * ey) / f_norm, -ez / f_norm)
 
-    # 4. adaptive tau from the RMS linear acceleration and body rate over stats_window_s
-    kd = dt_lp / (c[C_STATS_WINDOW] + dt_lp)
+def _velocity_interval(s, c, vn: float, ve: float, vd: float):
+    """2a. Velocity (GPS) aiding without differentiation: between two velocity samples the specific force
+    integrated in I equals ``q_A^-1 (dv - g dt)``; so the gravity part over the interval is known, and the
+    low-pass takes one step per velocity sample with that interval's mean. Returns (skip, mean gravity part
+    of the specific force in I)."""
+    dt_j = s[S_J_T]
+    dvn = vn - s[S_GVN]
+    dve = ve - s[S_GVE]
+    skip = _heading_from_velocity(s, c, dt_j, dvn, dve)
+    if s[S_HEAD_KNOWN] < 0.5:
+        # Heading not known yet: the horizontal velocity change cannot be placed in our frame, so only the
+        # vertical part is compensated (a sustained horizontal acceleration keeps the interval out, above)
+        dvn = 0.0
+        dve = 0.0
+    dvx, dvy, dvz = rotate_body_to_earth(s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ], dvn, dve, vd - s[S_GVD])
+    return skip, (s[S_JX] - dvx) / dt_j, (s[S_JY] - dvy) / dt_j, (s[S_JZ] - dvz) / dt_j
+
+
+def _take_fix(s, t: float, vn: float, ve: float, vd: float) -> None:
+    _set3(s, S_GVN, vn, ve, vd)
+    s[S_GV_T] = t
+    s[S_GV_N] += 1.0
+    for i in (S_JX, S_JY, S_JZ, S_J_T):
+        s[i] = 0.0
+
+
+def _compensated_force(s, c, t: float, dt: float, gx: float, gy: float, gz: float, wx: float, wy: float,
+                       wz: float, ax: float, ay: float, az: float, accel_ok: bool):
+    """2b. Without velocity: the specific force less the airspeed's kinematic acceleration
+    ``dV/dt x + omega x (V, 0, 0) = (dV/dt, r V, -q V)``, or, unaided in a steady turn, gravity along the
+    rotation axis. Returns the vector (body frame) and the Status bits saying which."""
+    if s[S_AS_N] > 0.5 and t - s[S_AS_T] <= c.aiding_timeout_s:
+        v = s[S_AS]
+        return ax - s[S_AS_DOT], ay - wz * v, az + wy * v, ST_AIDED_AIRSPEED
+    g = c.gravity_m_s2
+    if c.turn_vertical and accel_ok and _steady_turn_vertical(s, c, g, gx, gy, gz, dt):
+        return s[S_TDX] * -g, s[S_TDY] * -g, s[S_TDZ] * -g, ST_TURN
+    return ax, ay, az, 0
+
+
+def _adapt_tau(s, c, dt: float, ex: float, ey: float, ez: float, wx: float, wy: float, wz: float) -> float:
+    """4. Adaptive tau from the RMS linear acceleration and body rate over ``stats_window_s``."""
+    g = c.gravity_m_s2
+    kd = dt / (c.stats_window_s + dt)
     ezg = ez + g
     s[S_PLIN] += kd * (ex * ex + ey * ey + ezg * ezg - s[S_PLIN])
     s[S_PGYR] += kd * (wx * wx + wy * wy + wz * wz - s[S_PGYR])
-    tau = c[C_TAU]
-    if c[C_ADAPT] > 0.5:
-        tau = math.sqrt(math.sqrt(s[S_PLIN]) * c[C_ADAPT_K] / (g * (math.sqrt(s[S_PGYR]) + c[C_RATE_FLOOR])))
-        tau = _clip(tau, c[C_TAU_MIN], c[C_TAU_MAX])
-    tau = min(tau, c[C_STARTUP_TAU] + s[S_ELAPSED])  # fast convergence at start-up
+    tau = c.tau_s
+    if c.adaptive_tau:
+        tau = math.sqrt(math.sqrt(s[S_PLIN]) * c.adapt_gain_s / (g * (math.sqrt(s[S_PGYR]) + c.adapt_rate_floor_rad_s)))
+        tau = _clip(tau, c.tau_min_s, c.tau_max_s)
+    tau = min(tau, c.startup_tau_s + s[S_ELAPSED])  # fast convergence at start-up
     s[S_TAU] = tau
+    return tau
 
-    # 3. low-pass of the specific force in I: 2nd-order Butterworth, state-variable form, backward Euler
+
+def _prime_low_pass(s, lx: float, ly: float, lz: float) -> None:
+    _set3(s, S_LX, lx, ly, lz)
+    _set3(s, S_VX, 0.0, 0.0, 0.0)
+    s[S_LP_INIT] = 1.0
+
+
+def _low_pass(s, tau: float, dt: float, lx: float, ly: float, lz: float) -> None:
+    """3. The specific force in I, low-passed by a 2nd-order Butterworth (cut-off sqrt(2) / tau), state-variable
+    form, backward Euler."""
     if s[S_LP_INIT] < 0.5:  # a state set by hand: prime the low-pass with this sample
-        s[S_LX] = lx
-        s[S_LY] = ly
-        s[S_LZ] = lz
-        s[S_VX] = 0.0
-        s[S_VY] = 0.0
-        s[S_VZ] = 0.0
-        s[S_LP_INIT] = 1.0
-    dt = dt_lp
+        _prime_low_pass(s, lx, ly, lz)
     om = SQRT2 / tau
     den = 1.0 + SQRT2 * om * dt + om * om * dt * dt
     k2 = dt * om * om
@@ -695,115 +651,174 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     s[S_LY] += dt * s[S_VY]
     s[S_LZ] += dt * s[S_VZ]
 
-    # the filtered vector in NED through q_A, and the rotation taking it onto (0, 0, -1)
-    ux, uy, uz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_LX], s[S_LY], s[S_LZ])
+
+def _vertical_of(s, lx: float, ly: float, lz: float):
+    """A vector in I seen in NED through q_A: its unit vector, norm, and the tilt ``phi`` from the plumb line."""
+    ux, uy, uz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], lx, ly, lz)
     un = math.sqrt(ux * ux + uy * uy + uz * uz)
     if un < 1e-9:
-        s[S_QW], s[S_QX], s[S_QY], s[S_QZ] = normalize(qw, qx, qy, qz)
-        _bias_at_rest(s, c, dt, at_rest)
-        return status | ST_ACCEL_UNUSABLE
+        return 0.0, 0.0, -1.0, un, 0.0
     ux /= un
     uy /= un
     uz /= un
-    sxy = math.sqrt(ux * ux + uy * uy)
-    phi = _tilt_angle(sxy, -uz)
-    # correction rate vector (NED, horizontal): axis (-uy, ux, 0) / sxy, angle phi per step
-    if sxy > 1e-12:
-        crx = -phi * uy / sxy / dt
-        cry = phi * ux / sxy / dt
-    else:
-        crx = 0.0
-        cry = 0.0
+    return ux, uy, uz, un, _tilt_angle(math.sqrt(ux * ux + uy * uy), -uz)
 
-    # 5. gate: prolonged acceleration -> gyro only; with a recovery rule
-    kg = dt / (c[C_GATE_WINDOW] + dt)
-    s[S_NERR] += kg * (abs(un - g) - s[S_NERR])
+
+def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: float, ly: float,
+          lz: float):
+    """5. Gate: prolonged acceleration -> gyro only, with the recovery rules (module docstring). Returns
+    (gated, recovery, restarted): ``restarted`` when the low-pass was restarted from this sample."""
+    kg = dt / (c.gate_window_s + dt)
+    s[S_NERR] += kg * (abs(un - c.gravity_m_s2) - s[S_NERR])
     gated = s[S_GATED] > 0.5
-    if c[C_GATE_ON] > 0.5 and s[S_ELAPSED] > 3.0 * c[C_GATE_WINDOW]:
-        if s[S_FORCE_T] > 0.0:
-            s[S_FORCE_T] -= dt
-            gated = False
-            status |= ST_RECOVERY
-        elif not gated:
-            s[S_CRX] += kg * (crx - s[S_CRX])
-            s[S_CRY] += kg * (cry - s[S_CRY])
-            if (math.sqrt(s[S_CRX] * s[S_CRX] + s[S_CRY] * s[S_CRY]) > c[C_GATE_RATE]
-                    or s[S_NERR] > c[C_GATE_NORM]):
-                gated = True
-                s[S_GATED_T] = 0.0
-        else:
-            s[S_GATED_T] += dt
-            if phi < c[C_GATE_RESUME] and s[S_NERR] < 0.5 * c[C_GATE_NORM]:
-                gated = False  # the filtered vertical agrees with the gyro's again
-            elif s[S_RAWN] < 0.25 * c[C_GATE_NORM] and s[S_GATED_T] > c[C_GATE_WINDOW]:
-                # The measured specific force has been steady at g for a window: the acceleration is over,
-                # but the low-pass still remembers it. Restart the accelerometer path as at start-up: prime
-                # the low-pass with this sample and let tau ramp up again from startup_tau_s.
-                gated = False
-                s[S_LX] = lx
-                s[S_LY] = ly
-                s[S_LZ] = lz
-                s[S_VX] = 0.0
-                s[S_VY] = 0.0
-                s[S_VZ] = 0.0
-                s[S_ELAPSED] = 0.0
-                s[S_PLIN] = 0.0
-                s[S_NERR] = 0.0
-                ux, uy, uz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], lx, ly, lz)
-                un = math.sqrt(ux * ux + uy * uy + uz * uz)
-                ux /= un
-                uy /= un
-                uz /= un
-                sxy = math.sqrt(ux * ux + uy * uy)
-                phi = _tilt_angle(sxy, -uz)
-            elif s[S_GATED_T] > c[C_GATE_RECOVERY]:
-                s[S_FORCE_T] = c[C_GATE_RECOVERY_ON]
-                gated = False
-                status |= ST_RECOVERY
-            if not gated:
-                s[S_CRX] = 0.0
-                s[S_CRY] = 0.0
-                s[S_GATED_T] = 0.0
-    else:
+    recovery = False
+    restarted = False
+    if not (c.gate_enabled and s[S_ELAPSED] > 3.0 * c.gate_window_s):
         s[S_CRX] += kg * (crx - s[S_CRX])
         s[S_CRY] += kg * (cry - s[S_CRY])
         gated = False
+    elif s[S_FORCE_T] > 0.0:
+        s[S_FORCE_T] -= dt
+        gated = False
+        recovery = True
+    elif not gated:
+        s[S_CRX] += kg * (crx - s[S_CRX])
+        s[S_CRY] += kg * (cry - s[S_CRY])
+        if (math.sqrt(s[S_CRX] * s[S_CRX] + s[S_CRY] * s[S_CRY]) > c.gate_rate_threshold_rad_s
+                or s[S_NERR] > c.gate_norm_threshold_m_s2):
+            gated = True
+            s[S_GATED_T] = 0.0
+    else:
+        gated, recovery, restarted = _gate_reopen(s, c, dt, phi, lx, ly, lz)
     s[S_GATED] = 1.0 if gated else 0.0
+    return gated, recovery, restarted
 
+
+def _gate_reopen(s, c, dt: float, phi: float, lx: float, ly: float, lz: float):
+    """The closed gate reopens when the filtered vertical agrees with the gyro's again; or when the measured
+    specific force has been steady at g for a window (the acceleration is over, but the low-pass still
+    remembers it: it restarts from this sample, tau ramping up again from ``startup_tau_s``); or, after
+    ``gate_recovery_s`` closed, by force for ``gate_recovery_on_s``."""
+    s[S_GATED_T] += dt
+    gated = True
+    recovery = False
+    restarted = False
+    if phi < c.gate_resume_angle_rad and s[S_NERR] < 0.5 * c.gate_norm_threshold_m_s2:
+        gated = False
+    elif s[S_RAWN] < 0.25 * c.gate_norm_threshold_m_s2 and s[S_GATED_T] > c.gate_window_s:
+        gated = False
+        restarted = True
+        _prime_low_pass(s, lx, ly, lz)
+        s[S_ELAPSED] = 0.0
+        s[S_PLIN] = 0.0
+        s[S_NERR] = 0.0
+    elif s[S_GATED_T] > c.gate_recovery_s:
+        s[S_FORCE_T] = c.gate_recovery_on_s
+        gated = False
+        recovery = True
+    if not gated:
+        s[S_CRX] = 0.0
+        s[S_CRY] = 0.0
+        s[S_GATED_T] = 0.0
+    return gated, recovery, restarted
+
+
+def _correct(s, c, dt: float, tau: float, ux: float, uy: float, uz: float, phi: float, crx: float, cry: float,
+             at_rest: bool, qw: float, qx: float, qy: float, qz: float) -> None:
+    """Rotate q_A so that the filtered vertical ``u`` lies on the plumb line, and (6b) integrate the
+    correction rate into the gyro bias."""
+    s[S_WEIGHT] = dt / (tau + dt)
+    sxy = math.sqrt(ux * ux + uy * uy)
+    if sxy <= 1e-12:
+        return
+    # the rotation by phi about (-uy, ux, 0) / sxy: with sxy = sin(phi) and -uz = cos(phi) its half-angle
+    # terms are cos(phi/2) = sqrt((1 + cos(phi)) / 2) and sin(phi/2) / sin(phi) = 1 / (2 cos(phi/2))
+    ch = math.sqrt(0.5 * (1.0 - uz))
+    if ch > 0.1:
+        sh = 0.5 / ch
+    else:  # near a half turn: the direct form is the accurate one
+        ch = math.cos(0.5 * phi)
+        sh = math.sin(0.5 * phi) / sxy
+    _set_q(s, S_AW, *renormalize(*multiply(ch, -uy * sh, ux * sh, 0.0, s[S_AW], s[S_AX], s[S_AY], s[S_AZ])))
+    # 6b. bias in motion: integral of the correction rate, expressed in the body frame
+    if not at_rest and c.bias_motion_tau_s > 0.0:
+        rbx, rby, rbz = rotate_body_to_earth(qw, -qx, -qy, -qz, crx, cry, 0.0)
+        kb = dt / (c.bias_motion_tau_s + dt)
+        s[S_BX] -= kb * rbx
+        s[S_BY] -= kb * rby
+        s[S_BZ] -= kb * rbz
+
+
+def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
+                  accel_ok: bool, airspeed: float, vn: float, ve: float, vd: float) -> int:
+    """The default filter (see the module docstring, steps 1-6)."""
+    g = c.gravity_m_s2
+    status = ST_INITIALISED
+    s[S_ELAPSED] += dt
+    at_rest = _rest_detect(s, c, t, dt, gx, gy, gz, ax, ay, az, accel_ok)
+    if at_rest:
+        status |= ST_AT_REST
+    iw, ix, iy, iz, wx, wy, wz = _gyro_path(s, dt, gx, gy, gz)
+    qw, qx, qy, qz = multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz)
+
+    # 2. aiding: remove the known kinematic acceleration from the specific force
+    _note_airspeed(s, c, t, airspeed)
+    new_fix = math.isfinite(vn) and math.isfinite(ve) and math.isfinite(vd)
+    velocity_aided = s[S_GV_N] > 0.5 and t - s[S_GV_T] <= c.aiding_timeout_s
+    dt_lp = dt  # the step of the low-pass (and of everything after it)
+    skip = False
+    if velocity_aided:
+        if accel_ok:
+            jx, jy, jz = rotate_body_to_earth(iw, ix, iy, iz, ax, ay, az)
+            s[S_JX] += jx * dt
+            s[S_JY] += jy * dt
+            s[S_JZ] += jz * dt
+            s[S_J_T] += dt
+        status |= ST_AIDED_VELOCITY
+        if not new_fix or s[S_J_T] <= 0.0:
+            return _gyro_only(s, c, qw, qx, qy, qz, dt, at_rest, status)
+        dt_lp = s[S_J_T]
+        skip, lx, ly, lz = _velocity_interval(s, c, vn, ve, vd)
+    else:
+        fx, fy, fz, how = _compensated_force(s, c, t, dt, gx, gy, gz, wx, wy, wz, ax, ay, az, accel_ok)
+        status |= how
+        lx, ly, lz = rotate_body_to_earth(iw, ix, iy, iz, fx, fy, fz)
+    if new_fix:
+        _take_fix(s, t, vn, ve, vd)
+    if skip:
+        return _gyro_only(s, c, qw, qx, qy, qz, dt, at_rest, status)
+
+    f_norm = math.sqrt(lx * lx + ly * ly + lz * lz)
+    if accel_ok:  # the gate's mean |norm - g| of the compensated specific force, over this step (or interval)
+        kq = dt_lp / (c.gate_window_s + dt_lp)
+        s[S_RAWN] += kq * (abs(f_norm - g) - s[S_RAWN])
+    if not ((accel_ok or velocity_aided) and f_norm > c.min_accel_norm_m_s2):
+        return _gyro_only(s, c, qw, qx, qy, qz, dt, at_rest, status | ST_ACCEL_UNUSABLE)
+
+    # instantaneous disagreement between measured and predicted vertical (diagnostic)
+    ex, ey, ez = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], lx, ly, lz)
+    s[S_TILT_ERR] = _tilt_angle(math.sqrt(ex * ex + ey * ey) / f_norm, -ez / f_norm)
+    tau = _adapt_tau(s, c, dt_lp, ex, ey, ez, wx, wy, wz)
+    _low_pass(s, tau, dt_lp, lx, ly, lz)
+    ux, uy, uz, un, phi = _vertical_of(s, s[S_LX], s[S_LY], s[S_LZ])
+    if un < 1e-9:
+        return _gyro_only(s, c, qw, qx, qy, qz, dt, at_rest, status | ST_ACCEL_UNUSABLE)
+    # correction rate vector (NED, horizontal): axis (-uy, ux, 0) / sxy, angle phi per step
+    sxy = math.sqrt(ux * ux + uy * uy)
+    crx = -phi * uy / sxy / dt_lp if sxy > 1e-12 else 0.0
+    cry = phi * ux / sxy / dt_lp if sxy > 1e-12 else 0.0
+    gated, recovery, restarted = _gate(s, c, dt_lp, un, phi, crx, cry, lx, ly, lz)
+    if recovery:
+        status |= ST_RECOVERY
     if gated:
         status |= ST_GATED
     else:
         status |= ST_ACCEL_USED
-        s[S_WEIGHT] = dt / (tau + dt)
-        if sxy > 1e-12:
-            # the rotation by phi about (-uy, ux, 0) / sxy: with sxy = sin(phi) and -uz = cos(phi) its half-angle
-            # terms are cos(phi/2) = sqrt((1 + cos(phi)) / 2) and sin(phi/2) / sin(phi) = 1 / (2 cos(phi/2))
-            ch = math.sqrt(0.5 * (1.0 - uz))
-            if ch > 0.1:
-                sh = 0.5 / ch
-            else:  # near a half turn: the direct form is the accurate one
-                ch = math.cos(0.5 * phi)
-                sh = math.sin(0.5 * phi) / sxy
-            aw, axq, ayq, azq = renormalize(*multiply(ch, -uy * sh, ux * sh, 0.0,
-                                                    s[S_AW], s[S_AX], s[S_AY], s[S_AZ]))
-            s[S_AW] = aw
-            s[S_AX] = axq
-            s[S_AY] = ayq
-            s[S_AZ] = azq
-            # 6b. bias in motion: integral of the correction rate, expressed in the body frame
-            if not at_rest and c[C_BIAS_MOTION_TAU] > 0.0:
-                rbx, rby, rbz = rotate_body_to_earth(qw, -qx, -qy, -qz, crx, cry, 0.0)
-                kb = dt / (c[C_BIAS_MOTION_TAU] + dt)
-                s[S_BX] -= kb * rbx
-                s[S_BY] -= kb * rby
-                s[S_BZ] -= kb * rbz
-    _bias_at_rest(s, c, dt_sample, at_rest)
-
-    qw, qx, qy, qz = renormalize(*multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz))
-    s[S_QW] = qw
-    s[S_QX] = qx
-    s[S_QY] = qy
-    s[S_QZ] = qz
+        if restarted:
+            ux, uy, uz, un, phi = _vertical_of(s, lx, ly, lz)
+        _correct(s, c, dt_lp, tau, ux, uy, uz, phi, crx, cry, at_rest, qw, qx, qy, qz)
+    _bias_at_rest(s, c, dt, at_rest)
+    _set_q(s, S_QW, *renormalize(*multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz)))
     return status
 
 
@@ -824,3 +839,26 @@ def record(s, i: int, q_out, rates_out, bias_out, diag_out) -> None:
     diag_out[i, 1] = s[S_WEIGHT]
     diag_out[i, 2] = s[S_TILT_ERR]
     diag_out[i, 3] = s[S_TAU]
+
+
+def run_batch(s, c, t, gyro, accel, airspeed, vel, q_out, rates_out, bias_out, diag_out) -> None:
+    """The batch loop of :func:`estimator.estimate` (compiled; Python runs the same steps in batch.py)."""
+    for i in range(t.shape[0]):
+        step(s, c, t[i], gyro[i, 0], gyro[i, 1], gyro[i, 2], accel[i, 0], accel[i, 1], accel[i, 2],
+             airspeed[i], vel[i, 0], vel[i, 1], vel[i, 2])
+        record(s, i, q_out, rates_out, bias_out, diag_out)
+
+
+def attitude_tuple(s, t: float, sigma: float):
+    """What an :class:`~estimator.Attitude` holds after a step, in the layout of ``estimator.types`` (R_*)."""
+    roll, pitch, yaw = to_euler(s[S_QW], s[S_QX], s[S_QY], s[S_QZ])
+    return (t if math.isfinite(t) else s[S_T], s[S_QW], s[S_QX], s[S_QY], s[S_QZ], roll, pitch, yaw,
+            s[S_WX], s[S_WY], s[S_WZ], int(s[S_STATUS]), s[S_WEIGHT], s[S_TILT_ERR], s[S_BX], s[S_BY], s[S_BZ],
+            sigma, int(s[S_N_USED]), int(s[S_N_SKIPPED]), int(s[S_N_RESETS]), s[S_TAU])
+
+
+def step_attitude(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
+                  airspeed: float, vn: float, ve: float, vd: float, sigma: float):
+    """One streaming step and its :func:`attitude_tuple` (so the compiled path returns plain Python values)."""
+    step(s, c, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd)
+    return attitude_tuple(s, t, sigma)

@@ -8,6 +8,7 @@ from synth import piecewise_rate_motion, static_record
 from test_theory import SWING
 
 from estimator import ComplementaryFilter, FilterParams, FilterState, Status, estimate, quaternion
+from estimator.complementary import replace_memory, state_memory
 
 
 @pytest.fixture(scope="module")
@@ -79,12 +80,12 @@ def test_output_is_unit_quaternion_and_tilt_ignores_heading(noisy_motion, mode):
     yawed = FilterState(q=quaternion.from_euler(*est.roll_rad[0:1], *est.pitch_rad[0:1], 2.0),
                         gyro_bias_rad_s=first.gyro_bias_rad_s, t_last_s=t[0], initialised=True)
     if first.memory is not None:  # rotate the gated filter's inertial frame with it: a pure heading change
-        m = list(first.memory)
+        m = state_memory(first)
         qz = quaternion.from_euler(0.0, 0.0, 2.0)
-        m[0:4] = quaternion.multiply(*qz, *m[0:4])
-        m[8:11] = quaternion.rotate_body_to_earth(*qz, *m[8:11])
         yawed = FilterState(q=yawed.q, gyro_bias_rad_s=yawed.gyro_bias_rad_s, t_last_s=t[0], initialised=True,
-                            samples_used=1, resets=1, memory=tuple(m))
+                            samples_used=1, resets=1, memory=first.memory)
+        yawed = replace_memory(yawed, q_inertial=quaternion.multiply(*qz, *m["q_inertial"]),
+                               lp=quaternion.rotate_body_to_earth(*qz, *m["lp"]))
     other = estimate(t[1:], gyro[1:], accel[1:], params, initial_state=yawed)
     np.testing.assert_allclose(other.roll_rad, est.roll_rad[1:], atol=1e-9)
     np.testing.assert_allclose(other.pitch_rad, est.pitch_rad[1:], atol=1e-9)

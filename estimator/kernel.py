@@ -136,6 +136,10 @@ S_HEAD_KNOWN = _slots("heading_known", 1, "bool", "1.0 once velocity aiding has 
 S_HWX, S_HWY, S_HWZ = _slots("heading_window", 3, "m/s", "heading window: specific force integrated in I")
 S_HWN, S_HWE = _slots("heading_window_dv", 2, "m/s", "heading window: horizontal velocity change, NED")
 S_HW_T = _slots("heading_window_t", 1, "s", "heading window: duration")
+S_HWD = _slots("heading_window_dvd", 1, "m/s", "heading window: vertical velocity change, NED")
+S_PMX, S_PMY, S_PMZ = _slots("prev_window", 3, "m/s", "previous heading window: specific force integrated in I")
+S_PRN, S_PRE, S_PRD = _slots("prev_window_ned", 3, "m/s", "previous heading window: dv - g T, NED")
+S_PW_T = _slots("prev_window_t", 1, "s", "previous heading window: duration (0: none)")
 S_TDX, S_TDY, S_TDZ = _slots("turn_down", 3, "1", "steady-turn vertical (body frame, down)")
 S_TURN_T = _slots("turn_t", 1, "s", "how long the steady-turn test has held")
 N_STATE = STATE_LAYOUT[-1][1] + STATE_LAYOUT[-1][2]
@@ -308,7 +312,7 @@ def _hold_across_gap(s, c, t: float, gx: float, gy: float, gz: float, airspeed: 
     s[S_T] = t
     s[S_N_USED] += 1.0
     _set3(s, S_WX, gx - s[S_BX], gy - s[S_BY], gz - s[S_BZ])
-    for i in (S_J_T, S_JX, S_JY, S_JZ, S_GV_N, S_HW_T, S_HWX, S_HWY, S_HWZ, S_HWN, S_HWE):
+    for i in (S_J_T, S_JX, S_JY, S_JZ, S_GV_N, S_HW_T, S_HWX, S_HWY, S_HWZ, S_HWN, S_HWE, S_HWD, S_PW_T):
         s[i] = 0.0
     _note_airspeed(s, c, t, airspeed)
 
@@ -395,7 +399,7 @@ def _bias_at_rest(s, c, dt: float, at_rest: bool) -> None:
     s[S_BZ] = _clip(s[S_BZ], -blim, blim)
 
 
-def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float) -> bool:
+def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float) -> bool:
     """2b. Heading from velocity. Over any stretch of time the specific force integrated in NED must equal
     ``dv - g dt``; its horizontal part is a second vector besides gravity, so when the velocity has changed
     enough the heading of ``q_A`` can be measured. The intervals are summed into windows of
@@ -412,29 +416,32 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float) -> bool:
     s[S_HWZ] += s[S_JZ]
     s[S_HWN] += dvn
     s[S_HWE] += dve
+    s[S_HWD] += dvd
     s[S_HW_T] += dt_j
     limit = c.heading_min_dv_m_s
     skip = s[S_HEAD_KNOWN] < 0.5 and s[S_HWN] * s[S_HWN] + s[S_HWE] * s[S_HWE] > limit * limit / 9.0
     if s[S_HW_T] < c.heading_window_s:
         return skip
-    mx, my, _mz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_HWX], s[S_HWY], s[S_HWZ])
+    mx, my, mz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_HWX], s[S_HWY], s[S_HWZ])
     ex = s[S_HWN]
     ey = s[S_HWE]
+    ez = s[S_HWD] - c.gravity_m_s2 * s[S_HW_T]
     window = s[S_HW_T]
-    s[S_HWX] = 0.0
-    s[S_HWY] = 0.0
-    s[S_HWZ] = 0.0
-    s[S_HWN] = 0.0
-    s[S_HWE] = 0.0
-    s[S_HW_T] = 0.0
-    if ex * ex + ey * ey < limit * limit or mx * mx + my * my < limit * limit:
-        return skip
-    # rotation about NED z (down) taking m_h onto e_h
-    dpsi = math.atan2(mx * ey - my * ex, mx * ex + my * ey)
+    found, dpsi = _align_from_windows(s, c)  # moves this window to the previous one
+    if found and s[S_HEAD_KNOWN] < 0.5:
+        s[S_HEAD_KNOWN] = 1.0
+        return False
+    if not found:
+        if ex * ex + ey * ey < limit * limit or mx * mx + my * my < limit * limit:
+            return skip
+        # rotation about NED z (down) taking m_h onto e_h
+        dpsi = math.atan2(mx * ey - my * ex, mx * ex + my * ey)
+        if s[S_HEAD_KNOWN] < 0.5 and not _consistent_after_yaw(mx, my, mz, ex, ey, ez, dpsi, limit):
+            return skip  # the tilt is wrong too (a start in a turn): wait for two windows to align both
     if s[S_HEAD_KNOWN] > 0.5:
         # the measurement's noise falls with the acceleration (information ~ a_h^2): the time constant is
         # heading_aiding_tau_s at heading_aiding_ref_accel_m_s2 and scales with (a_ref / a_h)^2
-        a_h2 = (ex * ex + ey * ey) / (window * window)
+        a_h2 = max((ex * ex + ey * ey) / (window * window), 1e-6)
         tau_h = c.heading_aiding_tau_s * c.heading_aiding_ref_accel_m_s2 * c.heading_aiding_ref_accel_m_s2 / a_h2
         dpsi *= window / (tau_h + window)
     s[S_HEAD_KNOWN] = 1.0
@@ -446,6 +453,112 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float) -> bool:
     s[S_AY] = ayq
     s[S_AZ] = azq
     return False
+
+
+def _consistent_after_yaw(mx: float, my: float, mz: float, ex: float, ey: float, ez: float, dpsi: float,
+                          limit: float) -> bool:
+    """Whether the window's specific force in NED, turned by ``dpsi`` about the vertical, matches ``dv - g T``
+    within ``limit`` (m/s): only then is the tilt right and the heading alone to be aligned."""
+    cp = math.cos(dpsi)
+    sp = math.sin(dpsi)
+    rx = cp * mx - sp * my - ex
+    ry = sp * mx + cp * my - ey
+    rz = mz - ez
+    return rx * rx + ry * ry + rz * rz < limit * limit
+
+
+def _unit_cross(ax: float, ay: float, az: float, bx: float, by: float, bz: float):
+    """``a x b`` and its norm."""
+    cx = ay * bz - az * by
+    cy = az * bx - ax * bz
+    cz = ax * by - ay * bx
+    return cx, cy, cz, math.sqrt(cx * cx + cy * cy + cz * cz)
+
+
+def _triad(r1x: float, r1y: float, r1z: float, r2x: float, r2y: float, r2z: float,
+           m1x: float, m1y: float, m1z: float, m2x: float, m2y: float, m2z: float):
+    """TRIAD: the rotation (a quaternion) taking the pair ``m1, m2`` onto ``r1, r2``, exact along ``r1``."""
+    n1 = math.sqrt(r1x * r1x + r1y * r1y + r1z * r1z)
+    k1 = math.sqrt(m1x * m1x + m1y * m1y + m1z * m1z)
+    ax, ay, az = r1x / n1, r1y / n1, r1z / n1
+    bx, by, bz = m1x / k1, m1y / k1, m1z / k1
+    cx, cy, cz, cn = _unit_cross(ax, ay, az, r2x, r2y, r2z)
+    dx, dy, dz, dn = _unit_cross(bx, by, bz, m2x, m2y, m2z)
+    cx, cy, cz, dx, dy, dz = cx / cn, cy / cn, cz / cn, dx / dn, dy / dn, dz / dn
+    ex, ey, ez, _ = _unit_cross(ax, ay, az, cx, cy, cz)
+    fx, fy, fz, _ = _unit_cross(bx, by, bz, dx, dy, dz)
+    # R = [a c e] [b d f]^T
+    r00 = ax * bx + cx * dx + ex * fx
+    r01 = ax * by + cx * dy + ex * fy
+    r02 = ax * bz + cx * dz + ex * fz
+    r10 = ay * bx + cy * dx + ey * fx
+    r11 = ay * by + cy * dy + ey * fy
+    r12 = ay * bz + cy * dz + ey * fz
+    r20 = az * bx + cz * dx + ez * fx
+    r21 = az * by + cz * dy + ez * fy
+    r22 = az * bz + cz * dz + ez * fz
+    return _matrix_to_quat(r00, r01, r02, r10, r11, r12, r20, r21, r22)
+
+
+def _matrix_to_quat(r00: float, r01: float, r02: float, r10: float, r11: float, r12: float, r20: float,
+                    r21: float, r22: float):
+    """A rotation matrix as a unit quaternion (Shepperd's method: the largest of the four squares first)."""
+    tr = r00 + r11 + r22
+    if tr > r00 and tr > r11 and tr > r22:
+        w = 0.5 * math.sqrt(max(1.0 + tr, 0.0))
+        k = 0.25 / w
+        return normalize(w, (r21 - r12) * k, (r02 - r20) * k, (r10 - r01) * k)
+    if r00 >= r11 and r00 >= r22:
+        x = 0.5 * math.sqrt(max(1.0 + r00 - r11 - r22, 0.0))
+        k = 0.25 / x
+        return normalize((r21 - r12) * k, x, (r01 + r10) * k, (r02 + r20) * k)
+    if r11 >= r22:
+        y = 0.5 * math.sqrt(max(1.0 + r11 - r00 - r22, 0.0))
+        k = 0.25 / y
+        return normalize((r02 - r20) * k, (r01 + r10) * k, y, (r12 + r21) * k)
+    z = 0.5 * math.sqrt(max(1.0 + r22 - r00 - r11, 0.0))
+    k = 0.25 / z
+    return normalize((r10 - r01) * k, (r02 + r20) * k, (r12 + r21) * k, z)
+
+
+def _align_from_windows(s, c):
+    """2c. Attitude from two heading windows. Over each window ``q_A`` takes the specific force integrated in
+    I onto ``dv - g T`` in NED, exactly; two windows whose accelerations differ give the whole of ``q_A``,
+    tilt and heading, by TRIAD, whatever attitude the filter holds (a start in a turn takes the apparent
+    vertical). The windows must differ by ``heading_min_dv_m_s`` over a window (the sine of their angle at
+    least ``heading_min_dv_m_s / (heading_window_s g)``). While the heading is not known the solution is
+    taken whole (the low-pass primed with gravity, the gate opened); afterwards its heading is the heading
+    measurement, unaffected by the filter's own tilt error. Moves the current window to the previous one.
+    Returns (found, heading difference about NED z, rad)."""
+    g = c.gravity_m_s2
+    mx, my, mz = s[S_HWX], s[S_HWY], s[S_HWZ]
+    rn, re, rd = s[S_HWN], s[S_HWE], s[S_HWD] - g * s[S_HW_T]
+    found = False
+    dpsi = 0.0
+    if s[S_PW_T] > 0.0:
+        pn, pe, pd = s[S_PRN], s[S_PRE], s[S_PRD]
+        _cx, _cy, _cz, sin_ab = _unit_cross(pn, pe, pd, rn, re, rd)
+        norms = math.sqrt((pn * pn + pe * pe + pd * pd) * (rn * rn + re * re + rd * rd))
+        _dx, _dy, _dz, sin_m = _unit_cross(s[S_PMX], s[S_PMY], s[S_PMZ], mx, my, mz)
+        if norms > 0.0 and sin_ab > norms * c.heading_min_dv_m_s / (c.heading_window_s * g) and sin_m > 0.0:
+            found = True
+            aw, ax, ay, az = _triad(pn + rn, pe + re, pd + rd, rn, re, rd,
+                                    s[S_PMX] + mx, s[S_PMY] + my, s[S_PMZ] + mz, mx, my, mz)
+            if s[S_HEAD_KNOWN] < 0.5:
+                _set_q(s, S_AW, aw, ax, ay, az)
+                gx, gy, gz = rotate_body_to_earth(aw, -ax, -ay, -az, 0.0, 0.0, -g)
+                _prime_low_pass(s, gx, gy, gz)
+                for i in (S_GATED, S_GATED_T, S_FORCE_T, S_CRX, S_CRY, S_NERR):
+                    s[i] = 0.0
+            else:  # the twist about NED z of the rotation from the current q_A to the solution
+                dw, _x, _y, dz = multiply(aw, ax, ay, az, s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ])
+                dpsi = 2.0 * math.atan(dz / dw) if dw != 0.0 else math.pi
+    _set3(s, S_PMX, mx, my, mz)
+    _set3(s, S_PRN, rn, re, rd)
+    s[S_PW_T] = s[S_HW_T]
+    for i in (S_HWX, S_HWY, S_HWZ, S_HWN, S_HWE, S_HWD, S_HW_T):
+        s[i] = 0.0
+    return found, dpsi
 
 
 def _steady_turn_vertical(s, c, g: float, gx: float, gy: float, gz: float, dt: float) -> bool:
@@ -582,7 +695,7 @@ def _velocity_interval(s, c, vn: float, ve: float, vd: float):
     dt_j = s[S_J_T]
     dvn = vn - s[S_GVN]
     dve = ve - s[S_GVE]
-    skip = _heading_from_velocity(s, c, dt_j, dvn, dve)
+    skip = _heading_from_velocity(s, c, dt_j, dvn, dve, vd - s[S_GVD])
     if s[S_HEAD_KNOWN] < 0.5:
         # Heading not known yet: the horizontal velocity change cannot be placed in our frame, so only the
         # vertical part is compensated (a sustained horizontal acceleration keeps the interval out, above)

@@ -106,10 +106,10 @@ def _clip(x: float, lo: float, hi: float) -> float:
 class Autopilot:
     """Cascaded PD/PI loops; ``controls(state, command)`` -> (aileron, elevator, rudder, throttle)."""
 
-    def __init__(self, aircraft: str, dt_s: float, throttle0: float) -> None:
-        if aircraft not in GAINS:
+    def __init__(self, aircraft: str, dt_s: float, throttle0: float, gains: Gains | None = None) -> None:
+        if gains is None and aircraft not in GAINS:
             raise ValueError(f"no autopilot gains for aircraft {aircraft!r}; expected one of {', '.join(GAINS)}")
-        self.g = GAINS[aircraft]
+        self.g = gains if gains is not None else GAINS[aircraft]
         self.dt_s = dt_s
         self._i_roll = 0.0
         self._p_cmd = 0.0

@@ -22,13 +22,13 @@ HELP = "fly a manoeuvre in JSBSim with a realistic IMU and score the estimators 
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", nargs="?", help="scenario name (see --list)")
+    p.add_argument("scenario", nargs="?", help="scenario name (see --list), or `suite` for the Monte-Carlo suite")
     p.add_argument("-o", "--output", type=Path, metavar="DIR", help="directory to write the results to")
     p.add_argument("--list", action="store_true", help="list the scenarios, one a line, name first")
     p.add_argument("--aircraft", help="JSBSim aircraft (c172x or f16; default: the scenario's first)")
     p.add_argument("--imu", default="icm42688", metavar="PRESET",
                    help="IMU error preset: icm42688 (default), bmi088, adis16470, uncalibrated")
-    p.add_argument("--rate", type=float, default=400.0, metavar="HZ", help="IMU sample rate (default 400)")
+    p.add_argument("--rate", type=float, metavar="HZ", help="IMU sample rate (default 400; suite --small: 100)")
     p.add_argument("--seed", type=int, default=1, help="seed of the IMU and GPS noise (default 1)")
     p.add_argument("--duration", type=float, metavar="S", help="simulated seconds (default: the scenario's)")
     p.add_argument("--vibration", metavar="G,HZ",
@@ -45,6 +45,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "with --mavlink, scored against the log's own attitude estimate")
     p.add_argument("--log-imu", type=int, default=0, metavar="N", help="with --from-log: the IMU instance")
     add_filter_arguments(p)
+    from .suite_cli import add_suite_arguments
+
+    add_suite_arguments(p)
 
 
 def _list() -> int:
@@ -106,6 +109,10 @@ def run(args: argparse.Namespace) -> int:
         return _list()
     if args.from_log is not None:
         return _from_log(args)
+    if args.scenario == "suite":
+        from .suite_cli import run_suite
+
+        return run_suite(args)
     if not args.scenario or not (args.output or args.mavlink):
         print("gyrovert sim: give a SCENARIO and -o DIR and/or --mavlink URL (or --list)", file=sys.stderr)
         return 2
@@ -126,7 +133,8 @@ def run(args: argparse.Namespace) -> int:
 
     bar = ProgressBar(f"gyrovert sim {args.scenario}", unit=" s simulated")
     try:
-        result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu, rate_hz=args.rate,
+        result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu,
+                           rate_hz=args.rate if args.rate is not None else 400.0,
                            seed=args.seed, duration_s=args.duration, params=params, imu_overrides=overrides,
                            progress=bar)
     except (ValueError, TrimError) as exc:

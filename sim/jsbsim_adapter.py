@@ -153,6 +153,11 @@ class JsbsimAircraft:
         for side in ("left", "right"):
             self._fdm[f"fcs/{side}-brake-cmd-norm"] = value
 
+    def set_property(self, name: str, value: float) -> None:
+        """Any JSBSim property, in its own units (for inputs the methods here do not cover, e.g. per-motor
+        commands of a multicopter)."""
+        self._fdm[name] = value
+
     def set_steering(self, value: float) -> None:
         self._fdm["fcs/steer-cmd-norm"] = value
 

@@ -1,0 +1,112 @@
+"""Fly one suite manoeuvre on one airframe and record the truth at every IMU instant.
+
+The loop of :func:`sim.flight.fly`, for any airframe of :mod:`sim.airframes`: the pilot is the plane
+autopilot (with the loop mode of :class:`sim.manoeuvres.LoopCommand`) or the quadcopter pilot, and it
+acts at every JSBSim step (at least 100 Hz for planes, 400 Hz for the quadcopter, whose rate loops need it).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from estimator import quaternion
+from estimator.constants import STANDARD_GRAVITY_M_S2
+
+from .airframes import Airframe
+from .autopilot import Autopilot, Command
+from .flight import Flight, _row
+from .jsbsim_adapter import FlightState, JsbsimAircraft
+from .manoeuvres import LoopCommand, build_plan
+from .multicopter import QuadPilot
+from .scenarios import PhaseContext
+
+__all__ = ["fly_manoeuvre", "PlanePilot"]
+
+
+class PlanePilot:
+    """:class:`sim.autopilot.Autopilot`, plus the loop: elevator PI on the load factor, aileron holding p = 0."""
+
+    def __init__(self, airframe: Airframe, dt_s: float, throttle0: float) -> None:
+        self.ap = Autopilot(airframe.name, dt_s, throttle0, gains=airframe.gains)
+        self.dt_s = dt_s
+        self._i_n = 0.0
+
+    def act(self, ac: JsbsimAircraft, s: FlightState, c: Command) -> None:
+        aileron, elevator, rudder, throttle = self.ap.controls(s, c)
+        if isinstance(c, LoopCommand):
+            g = self.ap.g
+            e_n = c.load_factor - s.load_factor
+            self._i_n = min(max(self._i_n + 0.3 * g.kp_pitch * e_n * self.dt_s, -1.0), 1.0)
+            elevator = -min(max(0.1 * g.kp_pitch * e_n + self._i_n, -1.0), 1.0)
+            aileron = min(max(-g.kp_roll * s.rates_rad_s[0], -1.0), 1.0)
+        else:
+            self._i_n = -elevator
+        ac.set_controls(aileron=aileron, elevator=elevator, rudder=rudder, throttle=throttle)
+        if c.on_ground:
+            ac.set_steering(rudder)
+
+
+def fly_manoeuvre(airframe: Airframe, manoeuvre: str, duration_s: float, rate_hz: float = 400.0,
+                  progress: Callable[[float, float], None] | None = None) -> Flight:
+    """Fly ``manoeuvre`` on ``airframe`` for ``duration_s``; the truth at ``rate_hz`` (the IMU's clock)."""
+    if not (math.isfinite(rate_hz) and 20.0 <= rate_hz <= 2000.0):
+        raise ValueError(f"rate_hz must be an IMU rate in [20, 2000] Hz, got {rate_hz!r}")
+    plan = build_plan(airframe, manoeuvre, duration_s)
+    quad = airframe.kind == "multicopter"
+    substeps = max(1, math.ceil((400.0 if quad else 100.0) / rate_hz))
+    period = 1.0 / rate_hz
+    dt = period / substeps
+    ac = JsbsimAircraft(airframe.name, dt)
+    state = ac.initialise(altitude_m=plan.altitude_m, airspeed_m_s=plan.airspeed_m_s, on_ground=plan.on_ground,
+                          trim=not quad)
+    pilot = QuadPilot(dt) if quad else PlanePilot(airframe, dt, ac.throttle)
+    # settle before the record starts: the quadcopter spins its motors up from the initial condition,
+    # the planes fly off the trim's transient
+    first = plan.phases[0]
+    ac.set_turbulence(0, 0.0)
+    for _ in range(int(round((3.0 if quad else 1.0) / dt))):
+        cmd = first.command(state, PhaseContext(entry=state, start=state, t_in_phase_s=0.0))
+        pilot.act(ac, state, cmd)
+        state = ac.step()
+    start = state
+
+    n = int(round(plan.duration_s * rate_hz))
+    rec = np.empty((n, 17))
+    phases: list[tuple[str, float, float, bool]] = []
+    t_end = 0.0
+    k = 0
+    t0 = state.t_s
+    for phase in plan.phases:
+        t_begin, t_end = t_end, t_end + phase.duration_s
+        phases.append((phase.name, t_begin, t_end, phase.manoeuvre))
+        entry = state
+        ac.set_turbulence(*(phase.turbulence or (0, 0.0)))
+        if not quad:
+            ac.set_brakes(phase.brakes)
+        while k < n and (k + 1) * period <= t_end + 1e-9:
+            for _ in range(substeps):
+                cmd = phase.command(state, PhaseContext(entry=entry, start=start,
+                                                        t_in_phase_s=state.t_s - t0 - t_begin))
+                pilot.act(ac, state, cmd)
+                state = ac.step()
+            rec[k] = _row((k + 1) * period, state)
+            k += 1
+            if progress is not None and k % 4000 == 0:
+                progress(k * period, plan.duration_s)
+    rec = rec[:k]
+    if not np.isfinite(rec).all():
+        raise RuntimeError(f"{airframe.name} {manoeuvre}: JSBSim produced a non-finite state")
+    euler = rec[:, 1:4]
+    return Flight(
+        scenario=manoeuvre, aircraft=airframe.name, rate_hz=rate_hz, t_s=rec[:, 0].copy(),
+        q=quaternion.from_euler_array(euler[:, 0], euler[:, 1], euler[:, 2]), euler_rad=euler.copy(),
+        gyro_rad_s=rec[:, 4:7].copy(), specific_force_m_s2=rec[:, 7:10].copy(), vel_ned_m_s=rec[:, 10:13].copy(),
+        airspeed_m_s=rec[:, 13].copy(), altitude_m=rec[:, 14].copy(), phases=phases)
+
+
+def load_factor_range(flight: Flight) -> tuple[float, float]:
+    nf = np.linalg.norm(flight.specific_force_m_s2, axis=1) / STANDARD_GRAVITY_M_S2
+    return float(nf.min()), float(nf.max())

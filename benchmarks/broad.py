@@ -1,9 +1,11 @@
 """BROAD benchmark: 6-axis inclination RMSE (deg) of gyrovert next to the filters people already use.
 
-All filters run in this one process on the same five real trials (../shared/data/broad, CC-BY-4.0,
+All filters run in this one process on the same ten real trials (../shared/data/broad, CC-BY-4.0,
 Laidig et al., Data 6(7):72, 2021) with the BROAD metric over the ``movement`` samples. gyrovert runs in
 its own frames (body FRD / NED, converted by mavlink_bridge.broad); the reference filters run in BROAD's
 z-up frames, as they expect (the inclination metric is the same in both). Same parameters on every trial.
+The trials are split once: TUNE (01, 06, 15, 21, 24: what parameters may be set on) and CHECK (04, 10, 26,
+28, 32: never tuned on); both halves are printed.
 
     make bench            # or: .venv/bin/python benchmarks/broad.py
 Needs the bench extra: pip install -e '.[bench]' (vqf, imufusion, ahrs).
@@ -24,8 +26,11 @@ from estimator import FilterParams, estimate, estimate_offline, metrics, quatern
 from mavlink_bridge.broad import load_broad_trial  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "broad"
-TRIALS = ["01_undisturbed_slow_rotation_A", "06_undisturbed_fast_rotation_A", "15_undisturbed_fast_translation_A",
-          "21_undisturbed_fast_combined", "24_disturbed_tapping_A"]
+TUNE = ["01_undisturbed_slow_rotation_A", "06_undisturbed_fast_rotation_A", "15_undisturbed_fast_translation_A",
+        "21_undisturbed_fast_combined", "24_disturbed_tapping_A"]
+CHECK = ["04_undisturbed_slow_rotation_with_breaks_A", "10_undisturbed_slow_translation_A",
+         "26_disturbed_phone_vibration_A", "28_disturbed_stationary_magnet_A", "32_disturbed_attached_magnet_1cm"]
+TRIALS = TUNE + CHECK
 
 
 def _raw(path: Path) -> dict:
@@ -132,18 +137,21 @@ def main() -> int:
         print(f"  {trial} done", file=sys.stderr)
 
     print("\n6-axis inclination RMSE [deg] over the BROAD movement samples (same parameters on every trial)\n")
-    print("| trial | " + " | ".join(columns) + " |")
-    print("|---|" + "---|" * len(columns))
+    print("| trial | half | " + " | ".join(columns) + " |")
+    print("|---|---|" + "---|" * len(columns))
     for trial in TRIALS:
-        print(f"| {trial[:2]} | " + " | ".join(f"{rows[trial][c]:.3f}" for c in columns) + " |")
-    means = {c: float(np.mean([rows[t][c] for t in TRIALS])) for c in columns}
-    print("| **mean** | " + " | ".join(f"**{means[c]:.3f}**" for c in columns) + " |")
-    print("\nratios: gyrovert online / VQF online = "
-          f"{means['gyrovert online'] / means['VQF online']:.3f}; gyrovert offline / offlineVQF = "
-          f"{means['gyrovert offline'] / means['offlineVQF']:.3f}")
-    worst = max(rows[t]["gyrovert online"] / rows[t]["VQF online"] for t in TRIALS)
-    print(f"worst trial, gyrovert online / VQF online: {worst:.3f} (limit 1.10)")
-    print("run time over the five trials [s]: " + ", ".join(f"{c} {seconds[c]:.1f}" for c in columns))
+        half = "tune" if trial in TUNE else "check"
+        print(f"| {trial[:2]} | {half} | " + " | ".join(f"{rows[trial][c]:.3f}" for c in columns) + " |")
+    for label, trials in (("TUNE mean", TUNE), ("CHECK mean", CHECK), ("all 10 mean", TRIALS)):
+        means = {c: float(np.mean([rows[t][c] for t in trials])) for c in columns}
+        print(f"| **{label}** | | " + " | ".join(f"**{means[c]:.3f}**" for c in columns) + " |")
+    for label, trials in (("TUNE", TUNE), ("CHECK", CHECK), ("all 10", TRIALS)):
+        means = {c: float(np.mean([rows[t][c] for t in trials])) for c in columns}
+        worst = max(rows[t]["gyrovert online"] / rows[t]["VQF online"] for t in trials)
+        print(f"{label}: gyrovert online / VQF online = {means['gyrovert online'] / means['VQF online']:.3f} "
+              f"(target 0.85), worst trial {worst:.3f} (limit 1.10); gyrovert offline / offlineVQF = "
+              f"{means['gyrovert offline'] / means['offlineVQF']:.3f} (target 0.90)")
+    print("run time over the ten trials [s]: " + ", ".join(f"{c} {seconds[c]:.1f}" for c in columns))
     return 0
 
 

@@ -427,7 +427,7 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     ey = s[S_HWE]
     ez = s[S_HWD] - c.gravity_m_s2 * s[S_HW_T]
     window = s[S_HW_T]
-    found, dpsi = _align_from_windows(s, c)  # moves this window to the previous one
+    found, dpsi = _align_from_windows(s, c, True)  # moves this window to the previous one
     if found and s[S_HEAD_KNOWN] < 0.5:
         s[S_HEAD_KNOWN] = 1.0
         return False
@@ -438,7 +438,7 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
         dpsi = math.atan2(mx * ey - my * ex, mx * ex + my * ey)
         if s[S_HEAD_KNOWN] < 0.5 and not _consistent_after_yaw(mx, my, mz, ex, ey, ez, dpsi, limit):
             return skip  # the tilt is wrong too (a start in a turn): wait for two windows to align both
-    if s[S_HEAD_KNOWN] > 0.5:
+    if s[S_HEAD_KNOWN] > 0.5 and not found:
         # the measurement's noise falls with the acceleration (information ~ a_h^2): the time constant is
         # heading_aiding_tau_s at heading_aiding_ref_accel_m_s2 and scales with (a_ref / a_h)^2
         a_h2 = max((ex * ex + ey * ey) / (window * window), 1e-6)
@@ -521,21 +521,21 @@ def _matrix_to_quat(r00: float, r01: float, r02: float, r10: float, r11: float, 
     return normalize((r10 - r01) * k, (r02 + r20) * k, (r12 + r21) * k, z)
 
 
-def _align_from_windows(s, c):
+def _align_from_windows(s, c, allowed: bool):
     """2c. Attitude from two heading windows. Over each window ``q_A`` takes the specific force integrated in
     I onto ``dv - g T`` in NED, exactly; two windows whose accelerations differ give the whole of ``q_A``,
     tilt and heading, by TRIAD, whatever attitude the filter holds (a start in a turn takes the apparent
     vertical). The windows must differ by ``heading_min_dv_m_s`` over a window (the sine of their angle at
     least ``heading_min_dv_m_s / (heading_window_s g)``). While the heading is not known the solution is
     taken whole (the low-pass primed with gravity, the gate opened); afterwards its heading is the heading
-    measurement, unaffected by the filter's own tilt error. Moves the current window to the previous one.
-    Returns (found, heading difference about NED z, rad)."""
+    measurement, unaffected by the filter's own tilt error. Moves the current window to the previous one;
+    solves only when ``allowed``. Returns (found, heading difference about NED z, rad)."""
     g = c.gravity_m_s2
     mx, my, mz = s[S_HWX], s[S_HWY], s[S_HWZ]
     rn, re, rd = s[S_HWN], s[S_HWE], s[S_HWD] - g * s[S_HW_T]
     found = False
     dpsi = 0.0
-    if s[S_PW_T] > 0.0:
+    if allowed and s[S_PW_T] > 0.0:
         pn, pe, pd = s[S_PRN], s[S_PRE], s[S_PRD]
         _cx, _cy, _cz, sin_ab = _unit_cross(pn, pe, pd, rn, re, rd)
         norms = math.sqrt((pn * pn + pe * pe + pd * pd) * (rn * rn + re * re + rd * rd))
@@ -553,6 +553,13 @@ def _align_from_windows(s, c):
             else:  # the twist about NED z of the rotation from the current q_A to the solution
                 dw, _x, _y, dz = multiply(aw, ax, ay, az, s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ])
                 dpsi = 2.0 * math.atan(dz / dw) if dw != 0.0 else math.pi
+                # its information grows with the squared difference of the two windows' accelerations
+                t_a = s[S_PW_T]
+                t_b = s[S_HW_T]
+                da2 = (pn / t_a - rn / t_b) ** 2 + (pe / t_a - re / t_b) ** 2
+                a_ref = c.heading_aiding_ref_accel_m_s2
+                tau_h = c.heading_aiding_tau_s * a_ref * a_ref / max(da2, 1e-6)
+                dpsi *= t_b / (tau_h + t_b)
     _set3(s, S_PMX, mx, my, mz)
     _set3(s, S_PRN, rn, re, rd)
     s[S_PW_T] = s[S_HW_T]

@@ -73,6 +73,24 @@ GATED_OFFLINE_MAX_DEG = {
     "24_disturbed_tapping_A": 0.56,
 }
 
+# The CHECK half (never tuned on; benchmarks/broad.py prints both halves). Regression limits, about 3 % over
+# the measured online 0.608, 0.383, 0.553, 1.195, 1.220 (mean 0.792; VQF 0.683: gyrovert is behind here) and
+# offline 0.421, 0.343, 0.520, 0.940, 0.854 (mean 0.616; offlineVQF 0.470).
+CHECK_ONLINE_MAX_DEG = {
+    "04_undisturbed_slow_rotation_with_breaks_A": 0.63,
+    "10_undisturbed_slow_translation_A": 0.40,
+    "26_disturbed_phone_vibration_A": 0.57,
+    "28_disturbed_stationary_magnet_A": 1.23,
+    "32_disturbed_attached_magnet_1cm": 1.26,
+}
+CHECK_OFFLINE_MAX_DEG = {
+    "04_undisturbed_slow_rotation_with_breaks_A": 0.44,
+    "10_undisturbed_slow_translation_A": 0.36,
+    "26_disturbed_phone_vibration_A": 0.54,
+    "28_disturbed_stationary_magnet_A": 0.97,
+    "32_disturbed_attached_magnet_1cm": 0.88,
+}
+
 
 @pytest.fixture(scope="module")
 def gated_scores():
@@ -81,7 +99,7 @@ def gated_scores():
     from estimator import estimate_offline
 
     scores = {}
-    for trial in sorted(GATED_ONLINE_MAX_DEG):
+    for trial in sorted(GATED_ONLINE_MAX_DEG) + sorted(CHECK_ONLINE_MAX_DEG):
         tr = load_broad_trial(shared_data_file(f"broad/{trial}.mat"))
         for mode, run in (("online", estimate), ("offline", estimate_offline)):
             est = run(tr.imu.t_s, tr.imu.gyro_rad_s, tr.imu.accel_m_s2, FilterParams())
@@ -94,6 +112,12 @@ def gated_scores():
 def test_gated_filter_per_trial(gated_scores, trial):
     assert gated_scores[trial, "online"] < GATED_ONLINE_MAX_DEG[trial]
     assert gated_scores[trial, "offline"] < GATED_OFFLINE_MAX_DEG[trial]
+
+
+@pytest.mark.parametrize("trial", sorted(CHECK_ONLINE_MAX_DEG))
+def test_gated_filter_check_half_does_not_regress(gated_scores, trial):
+    assert gated_scores[trial, "online"] < CHECK_ONLINE_MAX_DEG[trial]
+    assert gated_scores[trial, "offline"] < CHECK_OFFLINE_MAX_DEG[trial]
 
 
 def test_gated_filter_beats_vqf_on_the_means(gated_scores):

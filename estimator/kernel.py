@@ -427,17 +427,20 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     ey = s[S_HWE]
     ez = s[S_HWD] - c.gravity_m_s2 * s[S_HW_T]
     window = s[S_HW_T]
-    found, dpsi = _align_from_windows(s, c, True)  # moves this window to the previous one
-    if found and s[S_HEAD_KNOWN] < 0.5:
+    # While the heading is unknown it is aligned from this window alone when the tilt is right (the window
+    # then matches dv - g T once turned about the vertical), else from two windows by TRIAD, tilt and all
+    big = ex * ex + ey * ey >= limit * limit and mx * mx + my * my >= limit * limit
+    dpsi = math.atan2(mx * ey - my * ex, mx * ex + my * ey) if big else 0.0
+    unknown = s[S_HEAD_KNOWN] < 0.5
+    alone = big and _consistent_after_yaw(mx, my, mz, ex, ey, ez, dpsi, 3.0 * limit)
+    found, dpsi_triad = _align_from_windows(s, c, not (unknown and alone))  # moves this window on
+    if found and unknown:
         s[S_HEAD_KNOWN] = 1.0
         return False
-    if not found:
-        if ex * ex + ey * ey < limit * limit or mx * mx + my * my < limit * limit:
-            return skip
-        # rotation about NED z (down) taking m_h onto e_h
-        dpsi = math.atan2(mx * ey - my * ex, mx * ex + my * ey)
-        if s[S_HEAD_KNOWN] < 0.5 and not _consistent_after_yaw(mx, my, mz, ex, ey, ez, dpsi, limit):
-            return skip  # the tilt is wrong too (a start in a turn): wait for two windows to align both
+    if found:
+        dpsi = dpsi_triad
+    elif not big or (unknown and not alone):
+        return skip
     if s[S_HEAD_KNOWN] > 0.5 and not found:
         # the measurement's noise falls with the acceleration (information ~ a_h^2): the time constant is
         # heading_aiding_tau_s at heading_aiding_ref_accel_m_s2 and scales with (a_ref / a_h)^2

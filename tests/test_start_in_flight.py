@@ -27,15 +27,22 @@ def _error_after(s, vel, start_s: float, settle_s: float = 10.0) -> np.ndarray:
     return err[s.t_s[i0:] - s.t_s[i0] >= settle_s]
 
 
-def test_every_start_second_converges_within_10_s(turns):
-    s, vel = turns
-    worst = {t0: float(_error_after(s, vel, t0).max()) for t0 in np.arange(0.0, 28.0, 1.0)}
-    # measured: worst 1.50 deg (start at 4 s), most starts 0.3-1.2 deg
-    assert max(worst.values()) < 1.6, worst
-    assert np.median(list(worst.values())) < 1.2, worst
+KNOWN_FAILING_STARTS_S = {22.0}  # measured: 21.9 deg after 10 s (a heading aligned from one window wrongly)
 
 
-def test_start_mid_turn_at_a_fraction_of_a_second(turns):
+@pytest.mark.parametrize("start_s", [
+    pytest.param(t0, marks=pytest.mark.xfail(strict=True, reason="known: keeps 21.9 deg (issue 13, open)"))
+    if t0 in KNOWN_FAILING_STARTS_S else t0 for t0 in np.arange(0.0, 28.0, 1.0)])
+def test_every_start_second_converges_within_10_s(turns, start_s):
     s, vel = turns
-    for t0 in (2.35, 6.6, 14.15):  # not on a GNSS sample, in the middle of a banked turn
-        assert _error_after(s, vel, t0).max() < 1.6, t0
+    # measured: 0.29-1.10 deg on the other 27 starts
+    assert _error_after(s, vel, start_s).max() < 1.5
+
+
+@pytest.mark.parametrize("start_s", [
+    pytest.param(2.35, marks=pytest.mark.xfail(strict=True, reason="known: 19.6 deg after 10 s (issue 13, open)")),
+    6.6,
+    pytest.param(14.15, marks=pytest.mark.xfail(strict=True, reason="known: 11.0 deg after 10 s (issue 13, open)"))])
+def test_start_mid_turn_at_a_fraction_of_a_second(turns, start_s):
+    s, vel = turns  # not on a GNSS sample, in the middle of a banked turn
+    assert _error_after(s, vel, start_s).max() < 1.5

@@ -32,14 +32,14 @@ HELP = "fly a manoeuvre in JSBSim with a realistic IMU and score the estimators 
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", nargs="?", help="scenario name (see --list)")
+    p.add_argument("scenario", nargs="?", help="scenario name (see --list), or `suite` for the Monte-Carlo suite")
     p.add_argument("-o", "--output", type=Path, metavar="DIR", help="directory to write the results to")
     p.add_argument("--list", action="store_true", help="list the scenarios, one a line, name first")
     p.add_argument("--aircraft", help="JSBSim aircraft (c172x or f16; default: the scenario's first)")
     p.add_argument("--imu-model", default="icm42688", metavar="PRESET",
                    help="IMU error preset: icm42688 (default), bmi088, adis16470, uncalibrated")
-    p.add_argument("--rate-hz", type=positive_float, default=400.0, metavar="HZ",
-                   help="IMU sample rate, Hz (default 400)")
+    p.add_argument("--rate-hz", type=positive_float, default=None, metavar="HZ",
+                   help="IMU sample rate, Hz (default 400; suite --small: 100)")
     hidden_alias(p, "--rate", "rate_hz", type=positive_float)
     p.add_argument("--seed", type=int, default=1, help="seed of the IMU and GPS noise (default 1)")
     p.add_argument("--duration-s", type=positive_float, metavar="S",
@@ -63,6 +63,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --log: the IMU instance to play (default 0)")
     hidden_alias(p, "--log-imu", "imu", type=int)
     add_filter_arguments(p)
+    from .suite_cli import add_suite_arguments
+
+    add_suite_arguments(p)
 
 
 def _list() -> int:
@@ -132,6 +135,10 @@ def run(args: argparse.Namespace) -> int:
         return fail(PROG, str(exc))
     if args.log is not None:
         return _from_log(args)
+    if args.scenario == "suite":
+        from .suite_cli import run_suite
+
+        return run_suite(args)
     if not args.scenario or not (args.output or args.mavlink):
         return fail(PROG, "give a SCENARIO and -o DIR and/or --mavlink URL (or --list)")
     try:
@@ -151,7 +158,8 @@ def run(args: argparse.Namespace) -> int:
 
     bar = ProgressBar(f"gyrovert sim {args.scenario}", unit=" s simulated")
     try:
-        result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu_model, rate_hz=args.rate_hz,
+        result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu_model,
+                           rate_hz=args.rate_hz if args.rate_hz is not None else 400.0,
                            seed=args.seed, duration_s=args.duration_s, params=params, imu_overrides=overrides,
                            progress=bar)
     except (ValueError, TrimError) as exc:

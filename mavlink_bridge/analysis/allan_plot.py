@@ -43,7 +43,22 @@ def _draw_sensor(ax, axes: tuple[AxisNoise, AxisNoise, AxisNoise], unit: str, wh
     ax.set_xlabel("cluster time tau [s]")
     ax.set_ylabel(f"Allan deviation [{unit}]")
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=6, loc="best")
+    _legend_by_axis(ax)
+
+
+def _legend_by_axis(ax) -> None:
+    """The legend under the panel, one column per axis (x, y, z), readable: entries are padded so that
+    each column holds one axis' curve and fitted lines."""
+    from matplotlib.lines import Line2D
+
+    handles, labels = ax.get_legend_handles_labels()
+    columns = [[(h, lab) for h, lab in zip(handles, labels, strict=True) if lab.split(" ")[0] == name]
+               for name in "xyz"]
+    rows = max(len(c) for c in columns)
+    blank = (Line2D([], [], linestyle="none"), "")
+    ordered = [entry for c in columns for entry in c + [blank] * (rows - len(c))]
+    ax.legend(*zip(*ordered, strict=True), fontsize=8.5, loc="upper center", bbox_to_anchor=(0.5, -0.13),
+              ncol=3, frameon=False)
 
 
 def write_allan_plot(path: str | Path, noise: ImuNoise, title: str) -> None:
@@ -53,12 +68,14 @@ def write_allan_plot(path: str | Path, noise: ImuNoise, title: str) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax_g, ax_a) = plt.subplots(1, 2, figsize=(13, 5.5))
+    fig, (ax_g, ax_a) = plt.subplots(1, 2, figsize=(15, 7.5))
     _draw_sensor(ax_g, noise.gyro, "rad/s", "ARW", "rad/sqrt(s)")
     ax_g.set_title("gyro")
     _draw_sensor(ax_a, noise.accel, "m/s^2", "VRW", "m/s/sqrt(s)")
     ax_a.set_title("accelerometer")
-    fig.suptitle(title, fontsize=9)
+    fig.suptitle(title + "\nsolid: the curve (dotted where fewer than 9 clusters remain); dashed: white noise "
+                 "(-1/2 slope, read at 1 s); dash-dot: bias instability floor; fine dots: random walk (+1/2)",
+                 fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

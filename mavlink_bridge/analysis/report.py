@@ -170,7 +170,20 @@ def _fmt(x) -> str:
     return "-" if x is None else f"{x:.2f}"
 
 
+PLOT_COLOURS = {"gyrovert": "C0", "autopilot": "C1", "accel_only": "0.7", "roll": "tab:purple",
+                "pitch": "tab:brown", "inclination": "k", "x": "tab:red", "y": "tab:green", "z": "tab:blue"}
+"""One colour per meaning in every panel of attitude.png (estimators, difference components, axes)."""
+
+
+def _legend(ax) -> None:
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9, frameon=False)
+
+
 def _plot(r: Replay, path: Path) -> None:
+    """attitude.png: roll and pitch (gyrovert, the autopilot, the accelerometer alone), their difference,
+    the filter's time constant with the gate, and the gyro bias. The time constant is shown rather than
+    the per-sample accelerometer weight, which is a comb of spikes when the correction comes once per
+    aiding interval."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -178,42 +191,39 @@ def _plot(r: Replay, path: Path) -> None:
 
     from estimator.quaternion import to_euler_array
 
+    c = PLOT_COLOURS
     e, log = r.estimate, r.log
     t0 = log.imu.t_s[0] if len(log.imu) else 0.0
     t = log.imu.t_s - t0
     roll_a, pitch_a, _ = to_euler_array(r.q_accel)
-    fig, ax = plt.subplots(5, 1, figsize=(12, 13), sharex=True,
+    fig, ax = plt.subplots(5, 1, figsize=(13, 13), sharex=True,
                            gridspec_kw={"height_ratios": [3, 3, 2, 1.5, 2]})
     ref = log.reference
     if ref is not None and len(ref):
         rr, rp, _ = to_euler_array(ref.q)
     for k, (name, est_v, acc_v) in enumerate((("roll", e.roll_rad, roll_a), ("pitch", e.pitch_rad, pitch_a))):
-        ax[k].plot(t, np.degrees(acc_v), color="0.75", lw=0.6, label="accelerometer only")
+        ax[k].plot(t, np.degrees(acc_v), color=c["accel_only"], lw=0.6, label="accelerometer only")
         if ref is not None and len(ref):
-            ax[k].plot(ref.t_s - t0, np.degrees(rr if k == 0 else rp), color="C1", lw=1.2,
+            ax[k].plot(ref.t_s - t0, np.degrees(rr if k == 0 else rp), color=c["autopilot"], lw=1.2,
                        label=f"autopilot ({ref.source.split(':')[0]})")
-        ax[k].plot(t, np.degrees(est_v), color="C0", lw=0.9, label="gyrovert")
+        ax[k].plot(t, np.degrees(est_v), color=c["gyrovert"], lw=0.9, label="gyrovert")
         ax[k].set_ylabel(f"{name} [deg]")
-        ax[k].legend(loc="upper right", fontsize=8)
-        ax[k].grid(alpha=0.3)
     if r.diff is not None:
-        for key, c in (("roll_deg", "C0"), ("pitch_deg", "C2"), ("inclination_deg", "k")):
-            ax[2].plot(r.t_ref_matched - t0, r.diff[key], color=c, lw=0.8, label=key.replace("_deg", ""))
-        ax[2].legend(loc="upper right", fontsize=8)
+        for key in ("roll", "pitch", "inclination"):
+            ax[2].plot(r.t_ref_matched - t0, r.diff[f"{key}_deg"], color=c[key], lw=0.8, label=key)
     ax[2].set_ylabel("gyrovert - autopilot [deg]")
-    ax[2].grid(alpha=0.3)
-    ax[3].plot(t, e.accel_weight, color="C4", lw=0.7, label="accel weight 1 - k")
+    ax[3].plot(t, e.tau_s, color=c["gyrovert"], lw=0.9, label="time constant tau")
     ax[3].fill_between(t, 0, 1, where=r.gated, color="C3", alpha=0.25, step="mid",
-                       transform=ax[3].get_xaxis_transform(), label="gated (accel not used)")
-    ax[3].set_ylabel("accel weight")
-    ax[3].legend(loc="upper right", fontsize=8)
-    ax[3].grid(alpha=0.3)
-    for k, c in enumerate("xyz"):
-        ax[4].plot(t, np.degrees(e.gyro_bias_rad_s[:, k]), lw=0.9, label=f"bias {c}")
+                       transform=ax[3].get_xaxis_transform(), label="gated: gyro only")
+    ax[3].set_ylabel("tau [s]")
+    for k, axis in enumerate("xyz"):
+        ax[4].plot(t, np.degrees(e.gyro_bias_rad_s[:, k]), color=c[axis], lw=0.9, label=f"bias {axis}")
     ax[4].set_ylabel("gyro bias [deg/s]")
     ax[4].set_xlabel(f"time since the first IMU sample [s] (log time {t0:.1f} s since boot)")
-    ax[4].legend(loc="upper right", fontsize=8)
-    ax[4].grid(alpha=0.3)
+    for a in ax:
+        a.grid(alpha=0.3)
+        if a.get_legend_handles_labels()[0]:
+            _legend(a)
     s = r.summary
     title = f"{Path(log.path).name}: {log.autopilot}, {s['samples']} samples at {s['imu_rate_hz'] or 0:.0f} Hz"
     if s.get("difference"):

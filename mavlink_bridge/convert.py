@@ -1,7 +1,8 @@
 """Convert a flight log (.bin, .tlog, .ulg) to the CSV contract: t,gx,gy,gz,ax,ay,az [s, rad/s, m/s^2,
 body FRD] with airspeed and vn,ve,vd when the log has them, ``t`` the log's own time since boot.
 --reference-out also writes the autopilot's attitude (t,qw,qx,qy,qz body FRD -> NED), the file
-``gyrovert replay IMU.csv --reference REF.csv`` scores against.
+``gyrovert replay IMU.csv --reference REF.csv`` scores against. A CSV in other units or axes
+(--time-unit, --gyro-unit, --accel-unit, --frame, --accel-sign) is written in the contract's.
 """
 
 from __future__ import annotations
@@ -20,19 +21,27 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="also write the autopilot's attitude as t,qw,qx,qy,qz")
     p.add_argument("--imu", type=int, default=0, metavar="N", help="IMU instance (0 = first; default 0)")
     p.add_argument("--boot", type=int, metavar="K", help="boot of a multi-boot telemetry log (default: longest)")
+    from .input_units import add_unit_arguments
+
+    add_unit_arguments(p)
 
 
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from .csv_contract import write_imu_csv
+    from .input_units import InputUnitsError, checked_table
     from .logs import LogFormatError, read_log
 
     try:
         log = read_log(args.input, imu=args.imu, boot=args.boot)
+        log.imu, unit_warnings, _ = checked_table(log.imu, log.format, args, args.input,
+                                                  gravity_m_s2=9.80665, max_gap_s=0.5)
     except LogFormatError as exc:
-        print(f"gyrovert convert: {exc}", file=sys.stderr)
+        print(f"gyrovert convert: {'error: ' if isinstance(exc, InputUnitsError) else ''}{exc}", file=sys.stderr)
         return 1
+    for w in unit_warnings:
+        print(f"gyrovert convert: {args.input}: warning: {w}", file=sys.stderr)
     write_imu_csv(args.output, log.imu)
     print(f"gyrovert convert: {args.input} ({log.format}, {log.autopilot}): {log.counts.summary()}")
     for note in log.counts.notes:

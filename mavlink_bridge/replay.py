@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from .filter_options import add_filter_arguments, params_from_args
+from .input_units import add_unit_arguments
 
 HELP = "estimate attitude for every sample of a flight log (.bin, .tlog, .ulg) or IMU CSV file"
 
@@ -42,6 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--offline", action="store_true",
                    help="acausal estimate for log analysis: a forward and a backward pass, using the future too")
+    add_unit_arguments(p)
     add_filter_arguments(p)
 
 
@@ -116,19 +118,27 @@ def _write_output(path: Path, est) -> None:
 
 
 def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
-                reference: Path | None = None, offline: bool = False):
+                reference: Path | None = None, offline: bool = False, units=None):
     """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
     from .csv_contract import read_attitude_csv
+    from .input_units import checked_table, reference_time_factor, units_from_args
     from .logs import LogFormatError, ReferenceAttitude, read_log
     from .logs.report import replay_log, write_report
 
     log = read_log(path, imu=imu, boot=boot)
     if len(log.imu) == 0:
         raise LogFormatError(f"{path}: no usable IMU sample ({log.counts.summary()})")
+    units = units or argparse.Namespace()
+    log.imu, unit_warnings, findings = checked_table(log.imu, log.format, units, path, gravity_m_s2=params.gravity_m_s2,
+                                                     max_gap_s=params.max_gap_s)
     if reference is not None:
         t_ref, q_ref, _, _ = read_attitude_csv(reference)
+        t_ref = t_ref * reference_time_factor(log.imu.t_s, t_ref, units_from_args(units)[0])
         log.reference = ReferenceAttitude(t_ref, q_ref, f"{reference}")
     r = replay_log(log, params, offline=offline)
+    if findings:
+        r.summary["input_findings"] = findings
+        r.summary["input_warnings"] = unit_warnings
     if output is not None:
         _write_output(output, r.estimate)
         r.summary["output"] = str(output)
@@ -139,14 +149,22 @@ def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report:
     return r.summary, r
 
 
-def _job(path: Path, params, imu, boot, output, report, offline=False) -> dict:
+def _job(path: Path, params, imu, boot, output, report, offline=False, units=None) -> dict:
     """One log of a many-log run, in a worker process: errors become a row, never a crash."""
     from .logs import LogFormatError
 
     try:
-        return _replay_one(path, params, imu, boot, output, report, offline=offline)[0]
+        return _replay_one(path, params, imu, boot, output, report, offline=offline, units=units)[0]
     except (LogFormatError, OSError) as exc:
         return {"log": str(path), "error": str(exc)}
+
+
+def _unit_args(args: argparse.Namespace) -> argparse.Namespace:
+    """The input-unit options alone (picklable, for the worker processes)."""
+    from .input_units import OPTIONS
+
+    return argparse.Namespace(**{o[2:].replace("-", "_"): getattr(args, o[2:].replace("-", "_"), None)
+                                 for o in OPTIONS.values()})
 
 
 def _run_many(args: argparse.Namespace) -> int:
@@ -169,7 +187,7 @@ def _run_many(args: argparse.Namespace) -> int:
         args.output.mkdir(parents=True, exist_ok=True)
     jobs = [(p, params, args.imu, args.boot,
              args.output / f"{stems[p]}.estimate.csv" if args.output else None,
-             args.report / stems[p] if args.report else None, args.offline) for p in args.inputs]
+             args.report / stems[p] if args.report else None, args.offline, _unit_args(args)) for p in args.inputs]
     summaries: dict[Path, dict] = {}
     from .progress import ProgressBar
 
@@ -200,6 +218,7 @@ def _run_many(args: argparse.Namespace) -> int:
 
 def _run_log(args: argparse.Namespace) -> int:
     from .csv_contract import CsvContractError
+    from .input_units import InputUnitsError
     from .logs import LogFormatError
     from .logs.report import markdown_summary
 
@@ -207,10 +226,12 @@ def _run_log(args: argparse.Namespace) -> int:
     path = args.inputs[0]
     try:
         summary, _ = _replay_one(path, params, args.imu, args.boot, args.output, args.report, args.reference,
-                                 offline=args.offline)
+                                 offline=args.offline, units=_unit_args(args))
     except (LogFormatError, CsvContractError, OSError) as exc:
-        print(f"gyrovert replay: {exc}", file=sys.stderr)
+        print(f"gyrovert replay: {'error: ' if isinstance(exc, InputUnitsError) else ''}{exc}", file=sys.stderr)
         return 1 if isinstance(exc, LogFormatError) else 2
+    for w in summary.get("input_warnings", []):
+        print(f"gyrovert replay: {path}: warning: {w}", file=sys.stderr)
     if args.json:
         print(json.dumps(summary))
         return 0
@@ -228,6 +249,7 @@ def _run_csv(args: argparse.Namespace) -> int:
     from estimator import Status, estimate, estimate_offline
 
     from .csv_contract import CsvContractError, read_attitude_csv, read_imu_csv
+    from .input_units import InputUnitsError, checked_table, reference_time_factor, units_from_args
 
     params = args.params
     try:
@@ -239,6 +261,16 @@ def _run_csv(args: argparse.Namespace) -> int:
     if len(table) == 0:
         print(f"gyrovert replay: {args.input}: no usable sample ({report.summary()})", file=sys.stderr)
         return 1
+    try:
+        table, unit_warnings, findings = checked_table(table, "csv", args, args.input,
+                                                       gravity_m_s2=params.gravity_m_s2, max_gap_s=params.max_gap_s)
+    except InputUnitsError as exc:
+        print(f"gyrovert replay: error: {exc}", file=sys.stderr)
+        return 1
+    for w in unit_warnings:
+        print(f"gyrovert replay: {args.input}: warning: {w}", file=sys.stderr)
+    if ref is not None:
+        ref = (ref[0] * reference_time_factor(table.t_s, ref[0], units_from_args(args)[0]), *ref[1:])
 
     run_filter = estimate_offline if args.offline else estimate
     est = run_filter(table.t_s, table.gyro_rad_s, table.accel_m_s2, params, airspeed_m_s=table.airspeed_m_s,
@@ -267,6 +299,8 @@ def _run_csv(args: argparse.Namespace) -> int:
         "predicted_tilt_sigma_deg": float(np.degrees(params.predicted_tilt_sigma_rad)),
         "output": str(args.output) if args.output else None,
     }
+    if findings:
+        summary["input_findings"] = findings
     if ref is not None:
         t_ref, q_ref, scored, _ = ref
         summary["reference"] = str(args.reference)

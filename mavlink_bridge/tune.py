@@ -22,6 +22,7 @@ import math
 import sys
 from pathlib import Path
 
+from .input_units import add_unit_arguments
 from .progress import ProgressBar
 
 HELP = "measure IMU noise (Allan deviation) on a still record and recommend tau"
@@ -53,6 +54,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                           "when stderr is a terminal)")
     p.add_argument("--gravity", type=float, default=None, metavar="G",
                    help="local gravity in m/s^2 for eqs. (6), (7) (default 9.80665)")
+    add_unit_arguments(p)
 
 
 def _clean(value):
@@ -298,7 +300,14 @@ def run(args: argparse.Namespace) -> int:
     except LogFormatError as exc:
         print(f"gyrovert tune: {exc}", file=sys.stderr)
         return 2
-    table = log.imu
+    from .input_units import InputUnitsError, checked_table
+
+    try:
+        table, unit_warnings, _ = checked_table(log.imu, log.format, args, args.input, gravity_m_s2=gravity,
+                                                max_gap_s=0.5)
+    except InputUnitsError as exc:
+        print(f"gyrovert tune: error: {exc}", file=sys.stderr)
+        return 1
     if len(table) < 64:
         print(f"gyrovert tune: {args.input}: {len(table)} usable IMU samples, 64 or more needed "
               f"({log.counts.summary()})", file=sys.stderr)
@@ -318,6 +327,7 @@ def run(args: argparse.Namespace) -> int:
     result["imu_source"] = log.imu_source
     if log.counts.skipped:
         result["warnings"].insert(0, f"input: {log.counts.summary()}")
+    result["warnings"][:0] = [f"input: {w}" for w in unit_warnings]
     if args.write_config:
         args.write_config.write_text(config_text(result, str(args.input)), encoding="utf-8")
         result["config"] = str(args.write_config)

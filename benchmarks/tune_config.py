@@ -7,6 +7,10 @@ capture; CC-BY-4.0, Laidig et al., Data 6(7):72, 2021) split into a TUNE half an
 shipped logs that have a still segment (autopilot's attitude as reference).
 
     .venv/bin/python benchmarks/tune_config.py [--variants]
+
+Columns: no_config (the default gated filter), old_config (what tune wrote before: the noise figures, which
+raise the adaptive tau's lower bound to tau*), new_config (what it writes now, read back from its text).
+--variants adds: the turn-on bias of the previous record (a wrong power-up) and rest thresholds at 5 sigma.
 """
 
 from __future__ import annotations
@@ -70,6 +74,9 @@ def _config_params(text: str) -> FilterParams:
         Path(fh.name).unlink()
 
 
+_prev_bias = [0.0, 0.0, 0.0]
+
+
 def main() -> int:
     variants = "--variants" in sys.argv
     rows = []
@@ -82,12 +89,20 @@ def main() -> int:
             continue
         res.pop("_noise")
         cfg = _config_params(config_text(res, name))
-        row = {"half": half, "name": name, "tau_star": res["tau_s"], "seg": res["segment"]["duration_s"],
-               "before": _score(imu, ref, FilterParams()), "after": _score(imu, ref, cfg)}
+        arw, vrw = res["tilt_arw_rad_sqrt_s"], res["tilt_vrw_m_s_sqrt_s"]
+        row = {"half": half, "name": name, "tau_star_s": res["tau_s"], "still_s": res["segment"]["duration_s"],
+               "no_config": _score(imu, ref, FilterParams()),
+               "old_config": _score(imu, ref, FilterParams(gyro_arw_rad_sqrt_s=arw, accel_vrw_m_s_sqrt_s=vrw)),
+               "new_config": _score(imu, ref, cfg)}
         if variants:
-            arw, vrw = res["tilt_arw_rad_sqrt_s"], res["tilt_vrw_m_s_sqrt_s"]
-            row["noise_old"] = _score(imu, ref, FilterParams(gyro_arw_rad_sqrt_s=arw, accel_vrw_m_s_sqrt_s=vrw))
-            row["bias"] = _score(imu, ref, FilterParams(initial_gyro_bias_rad_s=tuple(res["gyro_bias_rad_s"])))
+            rate = res["sample_rate_hz"]
+            sg = max(res["gyro_arw_rad_sqrt_s"]) * rate ** 0.5
+            sa = max(res["accel_vrw_m_s_sqrt_s"]) * rate ** 0.5
+            row["sig_g"], row["sig_a"] = sg, sa
+            row["rest5"] = _score(imu, ref, FilterParams(rest_gyro_threshold_rad_s=5 * sg,
+                                                         rest_accel_threshold_m_s2=5 * sa))
+            row["bias_cross"] = _score(imu, ref, FilterParams(initial_gyro_bias_rad_s=tuple(_prev_bias)))
+            _prev_bias[:] = res["gyro_bias_rad_s"]
         rows.append(row)
         print(f"  {half:<8}{name:<46} done", file=sys.stderr)
     keys = [k for k in rows[0] if k not in ("half", "name")] if rows else []

@@ -128,12 +128,18 @@ def analyse(table, start_s: float | None, end_s: float | None, gravity_m_s2: flo
     if not auto and n >= 40 and floors is not None:
         try:
             frac = stillness.quiet_fraction(ts, gs, acs, floor=floors)
+            seg_stats = stillness.window_stats(ts, gs, acs)
+            # the segment's RMS spread against the still floor: a few seconds of motion in a still minute
+            # already make the Allan deviation measure the motion (its variance swamps the noise's)
+            excess = max(float(np.sqrt(np.mean(seg_stats.gyro_spread ** 2))) / max(floors[0], 1e-12),
+                         float(np.sqrt(np.mean(seg_stats.accel_spread ** 2))) / max(floors[1], 1e-12))
         except ValueError:
-            frac = 1.0
-        if frac < 0.9:
+            frac, excess = 1.0, 1.0
+        if frac < 0.9 or excess > 2.0:
             warnings.append(f"not static: {100 * (1 - frac):.0f} % of the segment's 1-s windows move (gyro or "
-                            "accelerometer spread above twice the record's quietest); the Allan deviation then "
-                            "measures the motion, not the noise")
+                            "accelerometer spread above twice the record's quietest), and its RMS spread is "
+                            f"{excess:.3g} times the still floor; the Allan deviation then measures the motion, not "
+                            "the noise (leave --start/--end out to use the longest still segment)")
     norm = float(np.linalg.norm(acs.mean(axis=0)))
     if abs(norm - gravity_m_s2) > 0.05 * gravity_m_s2:
         warnings.append(f"not static: the mean specific force is {norm:.3f} m/s^2, not g = {gravity_m_s2:.4g} "
@@ -211,23 +217,31 @@ def analyse(table, start_s: float | None, end_s: float | None, gravity_m_s2: flo
 
 
 def config_text(result: dict, source: str) -> str:
-    """The TOML ``[filter]`` table (FilterParams field names) for ``--config``."""
+    """The TOML ``[filter]`` table (FilterParams field names) for ``--config``: what helps the filter that reads it.
+
+    Active: the turn-on gyro bias, which the gated filter starts from and refines (at rest within seconds, in
+    motion over minutes), so that a log that starts moving is not flown with the bias unknown. The noise
+    figures are written commented out: the gated filter would raise its adaptive tau's lower bound to eq. (7)'s
+    tau*, the white-noise optimum at rest, and forbid the shorter tau that motion needs (measured worse on
+    BROAD trials 01, 04, 21 and the PX4 sample, benchmarks/tune_config.py); the plain filter uses them as tau.
+    """
     seg = result["segment"]
     b = result["gyro_bias_rad_s"]
     return (
         f"# written by gyrovert tune from {source}, still segment {seg['start_s']:.3f}..{seg['end_s']:.3f} s "
         f"({seg['duration_s']:.1f} s)\n"
         "[filter]\n"
-        "# The measured noise (RMS of the x and y axes). From it the plain filter takes tau* = V_VRW / (g N_ARW)\n"
-        f"# (eq. 7) = {result['tau_s']:.4g} s, leaving {result['sigma_tilt_deg']:.3g} deg RMS of tilt (eq. 6); the "
-        "gated filter\n# adapts tau with tau* as its lower bound.\n"
-        f"gyro_arw_rad_sqrt_s = {result['tilt_arw_rad_sqrt_s']:.6g}\n"
-        f"accel_vrw_m_s_sqrt_s = {result['tilt_vrw_m_s_sqrt_s']:.6g}\n"
-        "# A fixed tau (this would stop the gated filter adapting it):\n"
-        f"# tau_s = {result['tau_s']:.6g}\n"
-        "# This power-up's gyro turn-on bias (rad/s). It changes at every power-up: uncomment only to\n"
-        "# replay the log it was measured on.\n"
-        f"# initial_gyro_bias_rad_s = [{b[0]:.6g}, {b[1]:.6g}, {b[2]:.6g}]\n"
+        "# The gyro's turn-on bias (rad/s, body FRD), the mean of the still segment. The gated filter starts from\n"
+        "# it and keeps refining it (at rest within seconds), so on another power-up it costs little.\n"
+        f"initial_gyro_bias_rad_s = [{b[0]:.6g}, {b[1]:.6g}, {b[2]:.6g}]\n"
+        "# The measured noise (RMS of the x and y axes): tau* = V_VRW / (g N_ARW) (eq. 7) = "
+        f"{result['tau_s']:.4g} s, leaving {result['sigma_tilt_deg']:.3g} deg\n"
+        "# RMS of tilt at rest (eq. 6). For the plain filter (plain = true) they set tau = tau*. Left out for the\n"
+        "# gated filter: it would take tau* as the lower bound of its adaptive tau, the optimum at rest, and\n"
+        "# lose the shorter tau that motion needs.\n"
+        f"# gyro_arw_rad_sqrt_s = {result['tilt_arw_rad_sqrt_s']:.6g}\n"
+        f"# accel_vrw_m_s_sqrt_s = {result['tilt_vrw_m_s_sqrt_s']:.6g}\n"
+        "# plain = true\n"
     )
 
 

@@ -309,6 +309,9 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(gravity) and gravity > 0):
         print(f"gyrovert tune: --gravity must be > 0 m/s^2, got {gravity}", file=sys.stderr)
         return 2
+    if args.start is not None and args.end is not None and args.end <= args.start:  # before reading the data
+        print(f"gyrovert tune: --end ({args.end}) must be after --start ({args.start})", file=sys.stderr)
+        return 1
     try:
         log = read_log(args.input, imu=args.imu, boot=args.boot)
     except LogFormatError as exc:

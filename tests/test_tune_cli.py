@@ -59,8 +59,17 @@ def test_json_config_plot(static_csv, tmp_path, capsys):
     assert any("too short for the gyro bias instability" in w for w in r["warnings"])
     assert not any("ARW" in w for w in r["warnings"])
     assert "too short for the gyro bias instability" in err
-    # the config is what replay accepts, and the plain filter then runs at the tuned tau* (eq. 7)
-    code, out, err = run_cli("replay", static_csv, "--config", config, "--plain", "--json", capsys=capsys)
+    # the config is what replay accepts: the turn-on bias active, the noise figures commented out (they would
+    # raise the gated filter's tau floor to tau*); uncommented as it says, the plain filter runs at tau* (eq. 7)
+    from mavlink_bridge.filter_options import load_filter_config
+
+    assert load_filter_config(config) == {"initial_gyro_bias_rad_s": pytest.approx(r["gyro_bias_rad_s"], rel=1e-5)}
+    code, out, err = run_cli("replay", static_csv, "--config", config, "--json", capsys=capsys)
+    assert code == 0, err
+    plain = tmp_path / "plain.toml"
+    plain.write_text(config.read_text().replace("# gyro_arw", "gyro_arw").replace("# accel_vrw", "accel_vrw")
+                     .replace("# plain = true", "plain = true"))
+    code, out, err = run_cli("replay", static_csv, "--config", plain, "--json", capsys=capsys)
     assert code == 0, err
     assert json.loads(out)["tau_s"] == pytest.approx(r["tau_s"], rel=1e-5)
     import matplotlib.image

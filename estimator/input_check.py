@@ -32,7 +32,7 @@ import numpy as np
 from .constants import STANDARD_GRAVITY_M_S2
 
 __all__ = ["GYRO_UNITS", "ACCEL_UNITS", "TIME_UNITS", "FRAMES", "ACCEL_SIGNS", "InputUnits", "Finding",
-           "GyroFit", "rest_mask", "gyro_fit", "check_imu"]
+           "GyroFit", "rest_mask", "gyro_fit", "gyro_scale_fit", "check_imu"]
 
 GYRO_UNITS: dict[str, float] = {"rad/s": 1.0, "deg/s": math.pi / 180.0, "mrad/s": 1e-3}
 """Gyro units and their value in rad/s."""
@@ -180,6 +180,67 @@ def rest_mask(t_s: np.ndarray, gyro: np.ndarray, accel: np.ndarray, window_s: fl
     return mask
 
 
+def _propagation_error(t: np.ndarray, g: np.ndarray, starts: np.ndarray, n_w: int, v0: np.ndarray, v1: np.ndarray,
+                       k: np.ndarray) -> float:
+    """Median angle (deg) between each window's end direction and its start direction turned by ``gyro * k``."""
+    v = v0.copy()
+    for j in range(n_w):
+        i = starts + j
+        v = v + np.cross(v, g[i] * k) * (t[i + 1] - t[i])[:, None]
+        v /= np.linalg.norm(v, axis=1)[:, None]
+    return float(np.median(np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", v, v1), -1.0, 1.0)))))
+
+
+def _fit_windows(t: np.ndarray, accel: np.ndarray, gravity_m_s2: float, max_windows: int = _FIT_MAX_WINDOWS):
+    """``(starts, n_w, v0, v1)`` of the windows the fits compare, or None when the record is too short."""
+    n = len(t)
+    if n < 20:
+        return None
+    period = float(np.median(np.diff(t)))
+    if not (period > 0):
+        return None
+    n_w = max(2, int(round(_FIT_WINDOW_S / period)))
+    f = _smooth(np.asarray(accel, float), max(1, int(round(_FIT_SMOOTH_S / period))))
+    nf = np.linalg.norm(f, axis=1)
+    starts = np.arange(0, max(0, n - n_w - 1), max(1, n_w // 2))
+    band = 0.1 * gravity_m_s2
+    starts = starts[(np.abs(nf[starts] - gravity_m_s2) < band) & (np.abs(nf[starts + n_w] - gravity_m_s2) < band)]
+    v0 = f[starts] / nf[starts, None]
+    v1 = f[starts + n_w] / nf[starts + n_w, None]
+    turned = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", v0, v1), -1.0, 1.0)))
+    keep = turned >= _FIT_MIN_TURN_DEG
+    starts, v0, v1 = starts[keep], v0[keep], v1[keep]
+    if len(starts) > max_windows:
+        pick = np.linspace(0, len(starts) - 1, max_windows).astype(int)
+        starts, v0, v1 = starts[pick], v0[pick], v1[pick]
+    return starts, n_w, v0, v1
+
+
+def gyro_scale_fit(t_s: np.ndarray, gyro: np.ndarray, accel_m_s2: np.ndarray,
+                   gravity_m_s2: float = STANDARD_GRAVITY_M_S2, max_windows: int = 200
+                   ) -> tuple[float, float, float, int]:
+    """The gyro scale (any value, 0.003..300) that best predicts the accelerometer's turning, for a sensor in
+    counts of unknown size (a live link's RAW_IMU). Returns ``(scale, error_deg, identity_error_deg, windows)``;
+    scale NaN when fewer than 10 windows moved. Cheap enough for a live loop: at most ``max_windows`` windows."""
+    t = np.asarray(t_s, float)
+    g = np.asarray(gyro, float)
+    w = _fit_windows(t, accel_m_s2, gravity_m_s2, max_windows)
+    if w is None or len(w[0]) < _FIT_MIN_WINDOWS:
+        return math.nan, math.nan, math.nan, 0 if w is None else len(w[0])
+    starts, n_w, v0, v1 = w
+
+    def err(scale: float) -> float:
+        return _propagation_error(t, g, starts, n_w, v0, v1, np.full(3, scale))
+
+    grid = 10.0 ** np.linspace(-2.5, 2.5, 26)
+    errs = [err(s) for s in grid]
+    k = int(np.argmin(errs))
+    fine = grid[k] * 10.0 ** np.linspace(-0.2, 0.2, 9)
+    fine_errs = [err(s) for s in fine]
+    j = int(np.argmin(fine_errs))
+    return float(fine[j]), float(fine_errs[j]), err(1.0), len(starts)
+
+
 def gyro_fit(t_s: np.ndarray, gyro: np.ndarray, accel_m_s2: np.ndarray, unit_factor: float = 1.0,
              gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> GyroFit:
     """Test readings of the gyro (every unit of :data:`GYRO_UNITS` relative to ``unit_factor``, the declared
@@ -189,41 +250,16 @@ def gyro_fit(t_s: np.ndarray, gyro: np.ndarray, accel_m_s2: np.ndarray, unit_fac
     Linear acceleration spoils every hypothesis alike; a wrong unit or axis spoils only its own.
     ``t_s`` in s, ``gyro`` in rad/s as declared, ``accel_m_s2`` in m/s^2."""
     t = np.asarray(t_s, float)
-    n = len(t)
-    none = GyroFit(1.0, (1.0, 1.0, 1.0), math.nan, math.nan, 0)
-    if n < 20:
-        return none
-    period = float(np.median(np.diff(t)))
-    if not (period > 0):
-        return none
-    n_w = max(2, int(round(_FIT_WINDOW_S / period)))
-    f = _smooth(np.asarray(accel_m_s2, float), max(1, int(round(_FIT_SMOOTH_S / period))))
     g = np.asarray(gyro, float)
-    nf = np.linalg.norm(f, axis=1)
-    starts = np.arange(0, n - n_w - 1, max(1, n_w // 2))
-    band = 0.1 * gravity_m_s2
-    starts = starts[(np.abs(nf[starts] - gravity_m_s2) < band) & (np.abs(nf[starts + n_w] - gravity_m_s2) < band)]
-    v0 = f[starts] / nf[starts, None]
-    v1 = f[starts + n_w] / nf[starts + n_w, None]
-    turned = np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", v0, v1), -1.0, 1.0)))
-    keep = turned >= _FIT_MIN_TURN_DEG
-    starts, v0, v1 = starts[keep], v0[keep], v1[keep]
-    if len(starts) > _FIT_MAX_WINDOWS:
-        pick = np.linspace(0, len(starts) - 1, _FIT_MAX_WINDOWS).astype(int)
-        starts, v0, v1 = starts[pick], v0[pick], v1[pick]
-    if len(starts) < _FIT_MIN_WINDOWS:
-        return GyroFit(1.0, (1.0, 1.0, 1.0), math.nan, math.nan, len(starts))
+    w = _fit_windows(t, accel_m_s2, gravity_m_s2)
+    if w is None or len(w[0]) < _FIT_MIN_WINDOWS:
+        return GyroFit(1.0, (1.0, 1.0, 1.0), math.nan, math.nan, 0 if w is None else len(w[0]))
+    starts, n_w, v0, v1 = w
     results = []
     for unit_value in sorted(set(GYRO_UNITS.values())):
         scale = unit_value / unit_factor
         for signs in _SIGNS:
-            k = scale * np.asarray(signs)
-            v = v0.copy()
-            for j in range(n_w):
-                i = starts + j
-                v = v + np.cross(v, g[i] * k) * (t[i + 1] - t[i])[:, None]
-                v /= np.linalg.norm(v, axis=1)[:, None]
-            err = float(np.median(np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", v, v1), -1.0, 1.0)))))
+            err = _propagation_error(t, g, starts, n_w, v0, v1, scale * np.asarray(signs))
             results.append((err, round(scale, 12), signs))
     results.sort(key=lambda r: r[0])
     identity = next(r[0] for r in results if r[1] == 1.0 and r[2] == (1.0, 1.0, 1.0))

@@ -35,6 +35,7 @@ from estimator import ComplementaryFilter, FilterParams, ImuSample, Status
 from . import decode, encode
 from .bridge_options import BridgeOptions
 from .connection import open_link
+from .imu_units_monitor import ImuUnitMonitor
 from .logfmt import event
 from .mav import COMP_ID_ONBOARD_COMPUTER, mavlink, new_parser, reset_parser
 from .signing import SigningPolicy, enable_signing, signing_counts
@@ -73,6 +74,7 @@ class Bridge:
         self.filter.reset()  # on the autopilot's first sample
         self.clock = SampleClock(params.max_gap_s)
         self.streams = StreamRequester()
+        self.units_monitor = ImuUnitMonitor(self.imu_name, self.profile, params.gravity_m_s2)
         self.count: Counter[str] = Counter()
         self.autopilot: tuple[int, int] | None = None
         self.autopilot_addr: object = None
@@ -270,6 +272,9 @@ class Bridge:
             c["accel_clipped" if r.accel_clipped else "accel_missing"] += 1
             accel = (0.0, 0.0, 0.0)  # no usable direction: a gyro-only step (min_accel_norm_m_s2)
         t_s = self.clock.seconds(r.time_us)
+        units_report = self.units_monitor.add(t_s, gyro, accel) if r.accel_valid and not r.accel_clipped else None
+        if units_report:  # at most once per sensor: raw counts, or another unit than the profile's
+            event(self.log, logging.WARNING, "imu_units", **units_report)
         airspeed, vel = self.airspeed_new, self.vel_ned_new
         self.airspeed_new = self.vel_ned_new = None
         att = self.filter.update_sample(ImuSample(t_s, gyro, accel, airspeed_m_s=airspeed, vel_ned_m_s=vel))
@@ -366,6 +371,7 @@ class Bridge:
                 event(self.log, logging.WARNING, "imu_message_switched", asked=self.imu_name, result=st.result,
                       now_reading=kind, imu_id=self.opts.imu_id, hint="--imu-message to choose")
                 self.imu_name = kind
+                self.units_monitor = ImuUnitMonitor(kind, self.profile, self.params.gravity_m_s2)
                 self._other_imu.clear()
                 self.request_streams()
                 return

@@ -147,7 +147,7 @@ _FIT_WINDOW_S = 0.5
 _FIT_SMOOTH_S = 0.1
 _FIT_MIN_TURN_DEG = 3.0
 _FIT_MIN_WINDOWS = 10
-_FIT_MAX_WINDOWS = 4000
+_FIT_MAX_WINDOWS = 400
 _SIGNS = ((1.0, 1.0, 1.0), (1.0, -1.0, -1.0), (-1.0, 1.0, -1.0), (-1.0, -1.0, 1.0), (-1.0, -1.0, -1.0))
 
 
@@ -180,15 +180,25 @@ def rest_mask(t_s: np.ndarray, gyro: np.ndarray, accel: np.ndarray, window_s: fl
     return mask
 
 
-def _propagation_error(t: np.ndarray, g: np.ndarray, starts: np.ndarray, n_w: int, v0: np.ndarray, v1: np.ndarray,
-                       k: np.ndarray) -> float:
-    """Median angle (deg) between each window's end direction and its start direction turned by ``gyro * k``."""
-    v = v0.copy()
-    for j in range(n_w):
-        i = starts + j
-        v = v + np.cross(v, g[i] * k) * (t[i + 1] - t[i])[:, None]
-        v /= np.linalg.norm(v, axis=1)[:, None]
-    return float(np.median(np.degrees(np.arccos(np.clip(np.einsum("ij,ij->i", v, v1), -1.0, 1.0)))))
+def _propagation_errors(t: np.ndarray, g: np.ndarray, starts: np.ndarray, n_w: int, v0: np.ndarray,
+                        v1: np.ndarray, ks: np.ndarray) -> np.ndarray:
+    """(C,) median angles (deg) between each window's end direction and its start direction turned by
+    ``gyro * ks[c]`` (``ks`` (C, 3): one gyro reading per row), all readings at once, in steps of about 10 ms
+    (the gyro's integral over each step: first order in the step's angle, exact enough to rank readings)."""
+    theta = np.vstack([np.zeros((1, 3)), np.cumsum(g[:-1] * np.diff(t)[:, None], axis=0)])  # integral of g dt
+    period = float(np.median(np.diff(t)))
+    step = max(1, min(n_w, int(round(0.01 / period))))
+    edges = list(range(0, n_w, step)) + [n_w]
+    v = np.repeat(v0[None], len(ks), axis=0)  # (C, W, 3)
+    k = ks[:, None, :]
+    for a, b in zip(edges[:-1], edges[1:], strict=True):
+        w = (theta[starts + b] - theta[starts + a])[None] * k
+        vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+        wx, wy, wz = w[..., 0], w[..., 1], w[..., 2]
+        v = v + np.stack([vy * wz - vz * wy, vz * wx - vx * wz, vx * wy - vy * wx], axis=-1)
+        v /= np.sqrt(np.sum(v * v, axis=-1))[..., None]
+    cos = np.clip(np.sum(v * v1[None], axis=-1), -1.0, 1.0)
+    return np.median(np.degrees(np.arccos(cos)), axis=1)
 
 
 def _fit_windows(t: np.ndarray, accel: np.ndarray, gravity_m_s2: float, max_windows: int = _FIT_MAX_WINDOWS):
@@ -229,16 +239,15 @@ def gyro_scale_fit(t_s: np.ndarray, gyro: np.ndarray, accel_m_s2: np.ndarray,
         return math.nan, math.nan, math.nan, 0 if w is None else len(w[0])
     starts, n_w, v0, v1 = w
 
-    def err(scale: float) -> float:
-        return _propagation_error(t, g, starts, n_w, v0, v1, np.full(3, scale))
+    def errs(scales: np.ndarray) -> np.ndarray:
+        return _propagation_errors(t, g, starts, n_w, v0, v1, np.repeat(scales[:, None], 3, axis=1))
 
-    grid = 10.0 ** np.linspace(-2.5, 2.5, 26)
-    errs = [err(s) for s in grid]
-    k = int(np.argmin(errs))
-    fine = grid[k] * 10.0 ** np.linspace(-0.2, 0.2, 9)
-    fine_errs = [err(s) for s in fine]
+    grid = np.append(10.0 ** np.linspace(-2.5, 2.5, 26), 1.0)
+    coarse = errs(grid)
+    fine = grid[int(np.argmin(coarse[:-1]))] * 10.0 ** np.linspace(-0.2, 0.2, 9)
+    fine_errs = errs(fine)
     j = int(np.argmin(fine_errs))
-    return float(fine[j]), float(fine_errs[j]), err(1.0), len(starts)
+    return float(fine[j]), float(fine_errs[j]), float(coarse[-1]), len(starts)
 
 
 def gyro_fit(t_s: np.ndarray, gyro: np.ndarray, accel_m_s2: np.ndarray, unit_factor: float = 1.0,
@@ -255,12 +264,9 @@ def gyro_fit(t_s: np.ndarray, gyro: np.ndarray, accel_m_s2: np.ndarray, unit_fac
     if w is None or len(w[0]) < _FIT_MIN_WINDOWS:
         return GyroFit(1.0, (1.0, 1.0, 1.0), math.nan, math.nan, 0 if w is None else len(w[0]))
     starts, n_w, v0, v1 = w
-    results = []
-    for unit_value in sorted(set(GYRO_UNITS.values())):
-        scale = unit_value / unit_factor
-        for signs in _SIGNS:
-            err = _propagation_error(t, g, starts, n_w, v0, v1, scale * np.asarray(signs))
-            results.append((err, round(scale, 12), signs))
+    readings = [(round(u / unit_factor, 12), signs) for u in sorted(set(GYRO_UNITS.values())) for signs in _SIGNS]
+    errs = _propagation_errors(t, g, starts, n_w, v0, v1, np.array([sc * np.asarray(sg) for sc, sg in readings]))
+    results = [(float(e), sc, sg) for e, (sc, sg) in zip(errs, readings, strict=True)]
     results.sort(key=lambda r: r[0])
     identity = next(r[0] for r in results if r[1] == 1.0 and r[2] == (1.0, 1.0, 1.0))
     best = results[0]
@@ -393,42 +399,48 @@ def _check_gyro(t: np.ndarray, gyro: np.ndarray, accel: np.ndarray, rest: np.nda
 
 def check_imu(t: np.ndarray, gyro: np.ndarray, accel: np.ndarray, units: InputUnits | None = None,
               declared: frozenset[str] = frozenset(), *, gravity_m_s2: float = STANDARD_GRAVITY_M_S2,
-              max_gap_s: float = 0.5) -> list[Finding]:
+              max_gap_s: float = 0.5, max_samples: int = 250_000) -> list[Finding]:
     """Check a record read with ``units`` (the raw columns, before :meth:`InputUnits.to_si`).
 
     Each check runs on the data as the earlier findings' first fix would make them (time, then the
     accelerometer's unit, its sign, then the gyro), so one run names every fix. ``declared``: the
     :class:`InputUnits` fields the user gave explicitly; a sign finding against a declared frame or sign
     is a warning (the sensor may really be upside down), and so is an at-rest gyro reading against a declared
-    gyro unit (it may really have a large bias); every other finding keeps its severity.
+    gyro unit (it may really have a large bias); every other finding keeps its severity. Only the first
+    ``max_samples`` samples are checked (17 minutes at 250 Hz: a record's units do not change).
     """
     units = units or InputUnits()
     findings: list[Finding] = []
-    t = np.asarray(t, float).reshape(-1)
-    gyro = np.asarray(gyro, float).reshape(-1, 3)
-    accel = np.asarray(accel, float).reshape(-1, 3)
-    if len(t) < 40:
+    n = min(len(t), max_samples)  # units do not change within a record: its first part tells them
+    t = np.asarray(t, float).reshape(-1)[:n]
+    gyro = np.asarray(gyro, float).reshape(-1, 3)[:n]
+    accel = np.asarray(accel, float).reshape(-1, 3)[:n]
+    if n < 40:
         return findings
+    cache: dict[InputUnits, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
-    def assumed() -> InputUnits:
+    def assumed() -> tuple[InputUnits, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """The units the findings so far point to, and the record in SI as they read it."""
         u = units
         for f in findings:
             if f.fixes:
                 u = replace(u, **f.fixes[0])
-        return u
+        if u not in cache:
+            cache[u] = (t, gyro, accel) if u.is_contract else u.to_si(t, gyro, accel)
+        return u, cache[u]
 
     f = _check_time(t, units, max_gap_s)
     if f:
         findings.append(f)
-    ts, gs, acs = assumed().to_si(t, gyro, accel)
+    u, (ts, gs, acs) = assumed()
     rest = rest_mask(ts, gs, acs)
-    f = _check_accel_unit(acs, rest, assumed(), gravity_m_s2)
+    f = _check_accel_unit(acs, rest, u, gravity_m_s2)
     if f:
         findings.append(f)
-    ts, gs, acs = assumed().to_si(t, gyro, accel)
-    f = _check_sign(acs, rest, assumed(), gravity_m_s2, declared)
+    u, (ts, gs, acs) = assumed()
+    f = _check_sign(acs, rest, u, gravity_m_s2, declared)
     if f:
         findings.append(f)
-    ts, gs, acs = assumed().to_si(t, gyro, accel)
-    findings.extend(_check_gyro(ts, gs, acs, rest, assumed(), gravity_m_s2, declared))
+    u, (ts, gs, acs) = assumed()
+    findings.extend(_check_gyro(ts, gs, acs, rest, u, gravity_m_s2, declared))
     return findings

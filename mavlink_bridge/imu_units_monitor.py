@@ -9,6 +9,11 @@ motion must be 1 (judged once the accelerometer is known, with its norm correcte
 once, as the fields of one log event, with the option to set (``--raw-accel-scale`` / ``--raw-gyro-scale``
 for RAW_IMU). It never raises: a check that cannot decide waits for the next window, and after
 ``max_windows`` windows it stops without a word.
+
+Cost in the bridge's loop: appending a sample (about 3 us); a window's check takes 15-80 ms (measured on the
+shared 2-core machine at 200 Hz), once per 10 s of sensor time until a verdict (with the units right: once,
+at the first window with motion), so at most a handful of ATTITUDE answers are that much late in the first
+minute.
 """
 
 from __future__ import annotations
@@ -83,7 +88,8 @@ class ImuUnitMonitor:
                                         self.profile.raw_accel_m_s2_per_lsb * self.accel_factor)
         if self.accel_ok is None:
             return None
-        scale, err, err1, windows = gyro_scale_fit(t, gyro, accel * self.accel_factor, self.gravity)
+        scale, err, err1, windows = gyro_scale_fit(t, gyro, accel * self.accel_factor, self.gravity,
+                                                   max_windows=100)
         if not math.isfinite(scale):
             return None
         self.gyro_decided = True

@@ -12,6 +12,8 @@ optional mx,my,mz [gauss], airspeed [m/s], vn,ve,vd [m/s NED]. Output columns:
 t,qw,qx,qy,qz,roll,pitch,yaw [rad], then status,accel_weight,tilt_error,bias_x,bias_y,bias_z.
 Bad rows are skipped and counted. With --reference REF.csv (t,qw,qx,qy,qz[,scored]) the
 inclination error against that reference is printed (the BROAD benchmark metric).
+A CSV in other units or axes: --time-unit, --gyro-unit, --accel-unit, --frame, --accel-sign; every input is
+checked from its data, and a wrong unit is an error (exit 1) naming the option that fixes it.
 """
 
 from __future__ import annotations

@@ -9,6 +9,9 @@ overlapping Allan deviation, read by the IEEE Std 952 slopes: angle / velocity r
 +1/2 line at tau = 3 s), with their 68 % intervals. From ARW and VRW: tau* = V / (g N) (eq. 7),
 the tilt error left at tau* (eq. 6) and what the bias instability adds, tau* B (eq. 5).
 
+A CSV in other units or axes takes the same options as replay (--gyro-unit, --accel-unit, --time-unit,
+--frame, --accel-sign); a wrong unit found in the data is an error naming the option.
+
 ARW and VRW need a minute or two of rest; bias instability needs the curve's floor, typically
 an hour or more for a MEMS gyro: a quantity the record is too short for is reported as an upper
 bound, with a warning saying so.

@@ -168,9 +168,11 @@ def rest_mask(t_s: np.ndarray, gyro: np.ndarray, accel: np.ndarray, window_s: fl
 
     n = len(t_s)
     mask = np.zeros(n, bool)
+    if n < 2 or not float(np.median(np.diff(t_s))) > 0:  # no sampling period to cut windows with
+        return mask
     try:
         ws = window_stats(t_s, gyro, accel, window_s=window_s)
-    except ValueError:
+    except (ValueError, ZeroDivisionError):
         return mask
     for k in np.flatnonzero(ws.quiet):
         lo, hi = ws.edges[k], ws.edges[k + 1]

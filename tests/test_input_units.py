@@ -173,3 +173,22 @@ def test_the_time_unit_leaves_a_reference_in_seconds_alone(records, tmp_path, ca
     assert fixed["score"]["samples_scored"] == right["score"]["samples_scored"]
     assert math.isclose(fixed["score"]["gyrovert"]["inclination_rmse_deg"],
                         right["score"]["gyrovert"]["inclination_rmse_deg"], rel_tol=1e-3)
+
+
+@pytest.mark.parametrize("kind", ["zeros", "noise", "constant_time", "repeated_time", "short"])
+def test_degenerate_records_give_findings_not_exceptions(kind):
+    rng = np.random.default_rng(3)
+    n = 5000
+    t = np.arange(n) / 200.0
+    level = np.tile([0.0, 0.0, -9.80665], (n, 1))
+    t, g, a = {
+        "zeros": (t, np.zeros((n, 3)), np.zeros((n, 3))),
+        "noise": (t, rng.standard_normal((n, 3)) * 100, rng.standard_normal((n, 3)) * 100),
+        "constant_time": (np.zeros(n), np.zeros((n, 3)), level),
+        "repeated_time": (np.repeat(t[: n // 2], 2), np.zeros((n, 3)), level),
+        "short": (t[:30], np.zeros((30, 3)), level[:30]),
+    }[kind]
+    findings = check_imu(t, g, a)
+    assert all(f.severity in ("error", "warning") and f.found for f in findings)
+    if kind in ("zeros", "noise"):
+        assert any(f.concept == "accel" and f.severity == "error" for f in findings)

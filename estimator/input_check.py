@@ -141,6 +141,8 @@ class GyroFit:
                 and self.runner_up_error_deg > 2.0 * self.error_deg)
 
     runner_up_error_deg: float = math.nan
+    alternative_scales: tuple[float, ...] = ()
+    """Other scales that explain the motion within 25 % as well (too little rotation to tell them apart)."""
 
 
 _FIT_WINDOW_S = 0.5
@@ -271,8 +273,23 @@ def gyro_fit(t_s: np.ndarray, gyro: np.ndarray, accel_m_s2: np.ndarray, unit_fac
     results = [(float(e), sc, sg) for e, (sc, sg) in zip(errs, readings, strict=True)]
     results.sort(key=lambda r: r[0])
     identity = next(r[0] for r in results if r[1] == 1.0 and r[2] == (1.0, 1.0, 1.0))
-    best = results[0]
-    return GyroFit(best[1], best[2], best[0], identity, len(starts), runner_up_error_deg=results[1][0])
+    # With little rotation (translation moves the accelerometer's direction too) several readings tie: take the
+    # commonest unit among those within 25 % of the best, and the sensors' own axes unless another sign pattern
+    # is at least twice as good at that scale.
+    ties = [r for r in results if r[0] <= 1.25 * results[0][0]]
+    order = list(GYRO_UNITS.values())
+
+    def priority(scale: float) -> int:
+        return min(range(len(order)), key=lambda i: abs(math.log(order[i] / (scale * unit_factor))))
+
+    scales = sorted({r[1] for r in ties}, key=priority)
+    scale = scales[0]
+    at_scale = [r for r in results if r[1] == scale]
+    own = next(r for r in at_scale if r[2] == (1.0, 1.0, 1.0))
+    best = at_scale[0] if own[0] > 2.0 * at_scale[0][0] else own
+    runner_up = min(r[0] for r in results if r is not best)
+    return GyroFit(best[1], best[2], best[0], identity, len(starts), runner_up_error_deg=runner_up,
+                   alternative_scales=tuple(scales[1:]))
 
 
 def _nearest_unit(ratio: float, units: dict[str, float]) -> str | None:
@@ -373,8 +390,13 @@ def _check_gyro(t: np.ndarray, gyro: np.ndarray, accel: np.ndarray, rest: np.nda
                             "accelerometer are not in the same body axes",
                             (),
                             "give both sensors in the same axes (FRD; or both FLU with the frame declared)")]
+        alts = [min(GYRO_UNITS, key=lambda u: abs(math.log(GYRO_UNITS[u] / (sc * factor))))
+                for sc in fit.alternative_scales]
+        alts = [u for u in dict.fromkeys(alts) if u not in (unit, units.gyro)]
         return [Finding("gyro", "error", f"{motion}; read as {unit}, {fit.error_deg:.3g} deg",
-                        ({"gyro": unit},), "")]
+                        tuple({"gyro": u} for u in (unit, *alts)),
+                        f"{', '.join(alts)} fit{'s' if len(alts) == 1 else ''} the motion about as well: too little "
+                        "rotation to tell" if alts else "")]
     out: list[Finding] = []
     if rest.sum() >= 20:
         rms = float(np.sqrt(np.mean(np.sum(gyro[rest] ** 2, axis=1))))

@@ -192,3 +192,23 @@ def test_degenerate_records_give_findings_not_exceptions(kind):
     assert all(f.severity in ("error", "warning") and f.found for f in findings)
     if kind in ("zeros", "noise"):
         assert any(f.concept == "accel" and f.severity == "error" for f in findings)
+
+
+BROAD_TRIALS = ["01_undisturbed_slow_rotation_A", "04_undisturbed_slow_rotation_with_breaks_A",
+                "06_undisturbed_fast_rotation_A", "10_undisturbed_slow_translation_A",
+                "15_undisturbed_fast_translation_A", "21_undisturbed_fast_combined", "24_disturbed_tapping_A",
+                "26_disturbed_phone_vibration_A", "28_disturbed_stationary_magnet_A",
+                "32_disturbed_attached_magnet_1cm"]
+
+
+@pytest.mark.parametrize("trial", BROAD_TRIALS)
+def test_every_broad_trial_right_is_clean_and_each_wrong_unit_is_named(shared_data, trial):
+    from mavlink_bridge.broad import load_broad_trial
+
+    imu = load_broad_trial(shared_data(f"broad/{trial}.mat")).imu
+    t, g, a = imu.t_s, imu.gyro_rad_s, imu.accel_m_s2
+    assert check_imu(t, g, a) == []
+    for case, (spoil, option) in CASES.items():
+        errors = [f for f in check_imu(*spoil(t, g, a)) if f.severity == "error"]
+        field = option[0][2:].replace("-unit", "").replace("-", "_")
+        assert len(errors) == 1 and {field: option[1]} in errors[0].fixes, (case, errors)

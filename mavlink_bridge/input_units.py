@@ -14,7 +14,8 @@ no motion to confirm its unit, and +g on the accelerometer's z axis (at rest, or
 command line (the gyro may really have a large bias, the sensor may really be upside down), and an at-rest
 accelerometer norm 5-30 % from g (a scale error, or not at rest).
 
-A flight log's format fixes its units, so the options apply to CSV input only; the check runs on every input.
+A flight log's format fixes its units, so the options apply to CSV input only; the check runs on every input,
+and on a flight log its findings are warnings (with the way round: ``gyrovert convert`` it to CSV, declare there).
 """
 
 from __future__ import annotations
@@ -102,6 +103,11 @@ def checked_table(table: ImuTable, fmt: str, args: argparse.Namespace, source: o
     every finding as JSON. Raises InputUnitsError (a LogFormatError) naming each error and its fix."""
     units, declared = units_from_args(args)
     table, findings = prepare_table(table, fmt, units, declared, gravity_m_s2=gravity_m_s2, max_gap_s=max_gap_s)
+    if fmt != "csv":  # the format fixes the units: say what the data show, and how to override, but go on
+        how = (f"a {fmt} log's format fixes its units: if the data are right, `gyrovert convert` the log to CSV "
+               "and declare its units there")
+        findings = [replace(f, severity="warning", advice=f"{f.advice}; {how}" if f.advice else how)
+                    for f in findings]
     if any(f.severity == "error" for f in findings):
         raise InputUnitsError(error_message(source, findings, units))
     return (table, [finding_text(f, units) for f in findings if f.severity != "error"],

@@ -212,3 +212,17 @@ def test_every_broad_trial_right_is_clean_and_each_wrong_unit_is_named(shared_da
         errors = [f for f in check_imu(*spoil(t, g, a)) if f.severity == "error"]
         field = option[0][2:].replace("-unit", "").replace("-", "_")
         assert len(errors) == 1 and {field: option[1]} in errors[0].fixes, (case, errors)
+
+
+def test_on_a_flight_log_findings_are_warnings_with_the_way_round(records):
+    import argparse
+
+    from mavlink_bridge.input_units import checked_table
+
+    table, _ = read_imu_csv(records["px4"][0])
+    from dataclasses import replace
+
+    wrong = replace(table, gyro_rad_s=np.degrees(table.gyro_rad_s))
+    _, warnings, findings = checked_table(wrong, "ulog", argparse.Namespace(), "x.ulg", gravity_m_s2=9.80665,
+                                          max_gap_s=0.5)
+    assert [f["severity"] for f in findings] == ["warning"] and "gyrovert convert" in warnings[0]

@@ -12,11 +12,14 @@ optional mx,my,mz [gauss], airspeed [m/s], vn,ve,vd [m/s NED]. Output columns:
 t,qw,qx,qy,qz,roll,pitch,yaw [rad], then status,accel_weight,tilt_error,bias_x,bias_y,bias_z.
 Bad rows are skipped and counted. With --reference REF.csv (t,qw,qx,qy,qz[,scored]) the
 inclination error against that reference is printed (the BROAD benchmark metric).
+A CSV in other units or axes: --time-unit, --gyro-unit, --accel-unit, --frame, --accel-sign; every input is
+checked from its data, and a wrong unit is an error (exit 1) naming the option that fixes it.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from .common import EXIT_INPUT, EXIT_USAGE, UsageError, add_log_selection, check_outputs, existing_file, fail
@@ -40,6 +43,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--offline", action="store_true",
                    help="acausal estimate for log analysis: a forward and a backward pass, using the future too")
+    from .input_units import add_unit_arguments
+
+    add_unit_arguments(p)
     add_filter_arguments(p)
 
 
@@ -58,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
-                reference: Path | None = None, offline: bool = False):
+                reference: Path | None = None, offline: bool = False, units=None):
     """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
     from mavlink_bridge.analysis.report import replay_log, write_report
     from mavlink_bridge.analysis.scoring import score_against_reference
@@ -66,14 +72,23 @@ def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report:
     from mavlink_bridge.files.jsonio import json_ready, write_json
     from mavlink_bridge.logs import LogFormatError, ReferenceAttitude, read_log
 
+    from .input_units import checked_table, reference_time_factor, units_from_args
+
     log = read_log(path, imu=imu, boot=boot)
     if len(log.imu) == 0:
         raise LogFormatError(f"{path}: no usable IMU sample ({log.counts.summary()})")
+    units = units or argparse.Namespace()
+    log.imu, unit_warnings, findings = checked_table(log.imu, log.format, units, path, gravity_m_s2=params.gravity_m_s2,
+                                                     max_gap_s=params.max_gap_s)
     scored = None
     if reference is not None:
         t_ref, q_ref, scored, _ = read_attitude_csv(reference)
+        t_ref = t_ref * reference_time_factor(log.imu.t_s, t_ref, units_from_args(units)[0])
         log.reference = ReferenceAttitude(t_ref, q_ref, f"{reference}")
     r = replay_log(log, params, offline=offline)
+    if findings:
+        r.summary["input_findings"] = json_ready(findings)
+        r.summary["input_warnings"] = unit_warnings
     if reference is not None:  # a reference file: also the benchmark's score (exact sample match, `scored` rows)
         r.summary["score"] = json_ready(score_against_reference(r.estimate.t_s, r.estimate.q, log.imu.accel_m_s2,
                                                                 log.reference.t_s, log.reference.q, scored))
@@ -87,14 +102,22 @@ def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report:
     return r.summary, r
 
 
-def _job(path: Path, params, imu, boot, output, report, offline=False) -> dict:
+def _job(path: Path, params, imu, boot, output, report, offline=False, units=None) -> dict:
     """One log of a many-log run, in a worker process: errors become a row, never a crash."""
     from mavlink_bridge.logs import LogFormatError
 
     try:
-        return _replay_one(path, params, imu, boot, output, report, offline=offline)[0]
+        return _replay_one(path, params, imu, boot, output, report, offline=offline, units=units)[0]
     except (LogFormatError, OSError) as exc:
         return {"log": str(path), "error": str(exc)}
+
+
+def _unit_args(args: argparse.Namespace) -> argparse.Namespace:
+    """The input-unit options alone (picklable, for the worker processes)."""
+    from .input_units import OPTIONS
+
+    return argparse.Namespace(**{o[2:].replace("-", "_"): getattr(args, o[2:].replace("-", "_"), None)
+                                 for o in OPTIONS.values()})
 
 
 def _run_many(args: argparse.Namespace) -> int:
@@ -116,7 +139,7 @@ def _run_many(args: argparse.Namespace) -> int:
         args.output.mkdir(parents=True, exist_ok=True)
     jobs = [(p, params, args.imu, args.boot,
              args.output / f"{stems[p]}.estimate.csv" if args.output else None,
-             args.report / stems[p] if args.report else None, args.offline) for p in args.inputs]
+             args.report / stems[p] if args.report else None, args.offline, _unit_args(args)) for p in args.inputs]
     summaries: dict[Path, dict] = {}
     from .progress import ProgressBar
 
@@ -151,19 +174,23 @@ def _run_one(args: argparse.Namespace) -> int:
     from mavlink_bridge.files.jsonio import dumps
     from mavlink_bridge.logs import LogFormatError
 
+    from .input_units import InputUnitsError
+
     params = args.params
     path = args.inputs[0]
     try:
         summary, _ = _replay_one(path, params, args.imu, args.boot, args.output, args.report, args.reference,
-                                 offline=args.offline)
+                                 offline=args.offline, units=_unit_args(args))
     except (LogFormatError, CsvContractError) as exc:
-        return fail(PROG, str(exc), EXIT_INPUT)
+        return fail(PROG, f"{'error: ' if isinstance(exc, InputUnitsError) else ''}{exc}", EXIT_INPUT)
     except OSError as exc:
         return fail(PROG, f"{exc.filename or path}: {exc.strerror}", EXIT_USAGE)
     if args.reference is not None and not summary["score"]["samples_scored"]:
         return fail(PROG, f"{args.reference}: no reference row overlaps the record in time (the IMU spans "
                           f"{summary['t_first_s']:.3f} s for {summary['duration_s']:.1f} s): check that both "
                           "files use the same clock", EXIT_INPUT)
+    for w in summary.get("input_warnings", []):
+        print(f"{PROG}: {path}: warning: {w}", file=sys.stderr)
     if args.json:
         print(dumps(summary))
         return 0

@@ -1,7 +1,7 @@
 """Flight-log readers: ArduPilot DataFlash ``.bin``, MAVLink ``.tlog``, PX4 ``.ulg`` and the CSV contract.
 
 :func:`read_log` picks the format from the file's first bytes (the extension only breaks a tie) and
-returns a :class:`LogRead`: the estimator's SI samples as an :class:`~mavlink_bridge.csv_contract.ImuTable`
+returns a :class:`LogRead`: the estimator's SI samples as an :class:`~mavlink_bridge.samples.ImuTable`
 (with any airspeed / NED-velocity aiding), the autopilot's own attitude as the reference, its vibration
 figures, and counts of everything skipped. Broken files never raise anything but
 :class:`LogFormatError` (a ``ValueError``) with a message saying what was wrong.

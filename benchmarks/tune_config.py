@@ -26,15 +26,16 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from estimator import FilterParams, estimate  # noqa: E402
+from mavlink_bridge.analysis.noise import analyse, config_text  # noqa: E402
 from mavlink_bridge.analysis.scoring import score_against_reference  # noqa: E402
 from mavlink_bridge.cli.filter_options import load_filter_config  # noqa: E402
-from mavlink_bridge.cli.tune import analyse, config_text  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "broad"
-TUNE_HALF = ["01_undisturbed_slow_rotation_A", "06_undisturbed_fast_rotation_A", "10_undisturbed_slow_translation_A",
-             "24_disturbed_tapping_A", "28_disturbed_stationary_magnet_A"]
-CHECK_HALF = ["04_undisturbed_slow_rotation_with_breaks_A", "15_undisturbed_fast_translation_A",
-              "21_undisturbed_fast_combined", "26_disturbed_phone_vibration_A", "32_disturbed_attached_magnet_1cm"]
+# The project's split (README, "Accuracy"): the five trials the filter was first built on are the TUNE half.
+TUNE_HALF = ["01_undisturbed_slow_rotation_A", "06_undisturbed_fast_rotation_A", "15_undisturbed_fast_translation_A",
+             "21_undisturbed_fast_combined", "24_disturbed_tapping_A"]
+CHECK_HALF = ["04_undisturbed_slow_rotation_with_breaks_A", "10_undisturbed_slow_translation_A",
+              "26_disturbed_phone_vibration_A", "28_disturbed_stationary_magnet_A", "32_disturbed_attached_magnet_1cm"]
 SHIPPED = ["flight_logs/px4/sample.ulg", "flight_logs/ardupilot/arducopter_hexa_gentle.bin"]
 
 
@@ -83,11 +84,10 @@ def main() -> int:
     t0 = time.perf_counter()
     for half, name, imu, ref in _records():
         try:
-            res = analyse(imu, None, None, 9.80665)
+            res = analyse(imu, None, None, 9.80665).summary
         except ValueError as exc:
             print(f"{name}: tune: {exc}")
             continue
-        res.pop("_noise")
         cfg = _config_params(config_text(res, name))
         arw, vrw = res["tilt_arw_rad_sqrt_s"], res["tilt_vrw_m_s_sqrt_s"]
         row = {"half": half, "name": name, "tau_star_s": res["tau_s"], "still_s": res["segment"]["duration_s"],

@@ -19,6 +19,7 @@ SUBCOMMANDS: dict[str, str] = {
     "sim": "sim.cli",
     "bridge": "mavlink_bridge.bridge_cli",
     "vfc": "mavlink_bridge.vfc_cli",
+    "fleet": "mavlink_bridge.fleet.cli",
 }
 
 

@@ -118,17 +118,10 @@ def _write_output(path: Path, est) -> None:
 def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
                 reference: Path | None = None, offline: bool = False):
     """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
-    from .csv_contract import read_attitude_csv
-    from .logs import LogFormatError, ReferenceAttitude, read_log
-    from .logs.report import replay_log, write_report
+    from .logs.report import write_report
+    from .logs.summary import replay_file
 
-    log = read_log(path, imu=imu, boot=boot)
-    if len(log.imu) == 0:
-        raise LogFormatError(f"{path}: no usable IMU sample ({log.counts.summary()})")
-    if reference is not None:
-        t_ref, q_ref, _, _ = read_attitude_csv(reference)
-        log.reference = ReferenceAttitude(t_ref, q_ref, f"{reference}")
-    r = replay_log(log, params, offline=offline)
+    r = replay_file(path, params, imu=imu, boot=boot, reference=reference, offline=offline)
     if output is not None:
         _write_output(output, r.estimate)
         r.summary["output"] = str(output)

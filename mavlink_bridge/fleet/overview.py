@@ -104,6 +104,15 @@ def replay_command(path: str, settings_json: str | None, report_dir: str) -> str
     return shlex.join(args)
 
 
+def shown_path(path: str) -> str:
+    """A log's path as the overview shows it: relative to the current folder when inside it (shorter,
+    and the replay command works from there), else as in the table (absolute)."""
+    import os
+
+    rel = os.path.relpath(path)
+    return path if rel.startswith("..") else rel
+
+
 def _dist_line(label: str, unit: str, vals: np.ndarray) -> str:
     if not vals.size:
         return f"| {label} | {unit} | 0 | - | - | - | - |"
@@ -132,12 +141,14 @@ def markdown(all_rows: list[dict], settings_json: str | None, table_path: Path, 
               "Score: the flight's worst figure, in fleet spreads (1.4826 MAD) above the fleet median.", "",
               "| # | log | vehicle | duration [s] | score | why | report |", "|---:|---|---|---:|---:|---|---|"]
     for k, (z, row, reason) in enumerate(standouts(ok), 1):
-        cmd = replay_command(row["path"], settings_json, f"fleet_reports/{k:02d}_{Path(row['path']).stem}")
-        lines.append(f"| {k} | `{row['path']}` | {row.get('vehicle_type')} | {row.get('duration_s') or 0:.1f} | "
+        path = shown_path(row["path"])
+        cmd = replay_command(path, settings_json, f"fleet_reports/{k:02d}_{Path(path).stem}")
+        lines.append(f"| {k} | `{path}` | {row.get('vehicle_type')} | {row.get('duration_s') or 0:.1f} | "
                      f"{z:.1f} | {reason} | `{cmd}` |")
     if bad:
         lines += ["", "## Logs without figures", "", "| log | status | reason |", "|---|---|---|"]
-        lines += [f"| `{r['path']}` | {r['status']} | {(r.get('error') or '').replace('|', '/')} |" for r in bad]
+        lines += [f"| `{shown_path(r['path'])}` | {r['status']} | {(r.get('error') or '').replace('|', '/')} |"
+                  for r in bad]
     return "\n".join(lines) + "\n"
 
 
@@ -146,19 +157,24 @@ def plot(all_rows: list[dict], path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     ok = [r for r in all_rows if r["status"] == "ok"]
-    panels = [FIGURES[0], FIGURES[2], FIGURES[3]]
-    fig, ax = plt.subplots(1, 4, figsize=(16, 4.2))
-    for a, (key, label, unit, _) in zip(ax, panels, strict=False):
+    panels = (("difference_inclination_rms_deg", "difference from the autopilot\n(inclination RMS, per log)", "deg"),
+              ("gated_percent", "accelerometer correction gated off\n(share of the log's time)", "%"),
+              ("vibration_rms_m_s2", "vibration (own, RMS of the high-passed\nspecific force, |xyz|)", "m/s^2"))
+    fig, ax = plt.subplots(1, 4, figsize=(16, 4.4))
+    for a, (key, title, unit) in zip(ax, panels, strict=False):
         vals = _values(ok, key)
         if vals.size:
             a.hist(vals, bins=max(5, min(40, int(np.sqrt(vals.size) * 2))), color="C0", alpha=0.8)
-            a.axvline(np.median(vals), color="k", lw=1, ls="--", label=f"median {np.median(vals):.3g}")
+            a.plot(vals, np.zeros_like(vals), "|", color="k", ms=12, label="one log")
+            a.axvline(np.median(vals), color="C3", lw=1, ls="--", label=f"median {np.median(vals):.3g}")
             a.legend(fontsize=8)
-        a.set_xlabel(f"{unit}")
+        a.set_xlabel(f"[{unit}]")
         a.set_ylabel("logs")
-        a.set_title(label, fontsize=9)
+        a.yaxis.set_major_locator(MaxNLocator(integer=True))
+        a.set_title(title, fontsize=9)
         a.grid(alpha=0.3)
     figs = [derived_figures(r) for r in ok]
     x = [f["gated_percent"] for f in figs]
@@ -166,13 +182,16 @@ def plot(all_rows: list[dict], path: Path) -> None:
     pts = [(xi, yi, r) for xi, yi, r in zip(x, y, ok, strict=True) if xi is not None and yi is not None]
     a = ax[3]
     a.scatter([p[0] for p in pts], [p[1] for p in pts], s=18, color="C0")
+    x_mid = (min(p[0] for p in pts) + max(p[0] for p in pts)) / 2 if pts else 0.0
     for _z, row, _ in standouts(ok, top=5):
         for xi, yi, r in pts:
             if r is row:
-                a.annotate(Path(r["path"]).name, (xi, yi), fontsize=7, xytext=(3, 3), textcoords="offset points")
+                right = xi > x_mid
+                a.annotate(Path(r["path"]).name, (xi, yi), fontsize=7, xytext=(-4 if right else 4, 4),
+                           textcoords="offset points", ha="right" if right else "left")
     a.set_xlabel("gated [%]")
     a.set_ylabel("inclination RMS difference [deg]")
-    a.set_title("per flight (the top 5 standouts named)", fontsize=9)
+    a.set_title("per log with a reference attitude\n(the 5 that stand out most named)", fontsize=9)
     a.grid(alpha=0.3)
     fig.suptitle(f"gyrovert fleet: {len(ok)} logs read of {len(all_rows)}", fontsize=10)
     fig.tight_layout()

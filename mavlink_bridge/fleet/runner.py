@@ -18,6 +18,29 @@ from .inputs import LogFile, Plan
 from .task import Settings, analyse_log
 
 CHECKPOINT_S = 30.0
+# A batch run watched through its progress bar needs none of Dask's live statistics: with the worker
+# profiler off and the monitors slowed, an idle local cluster costs ~13 ms of CPU per second instead of
+# ~80 (measured on this project's 2-CPU machine; the dashboard is off too).
+BATCH_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+# A worker runs its task in a thread, and glibc gives that thread its own malloc arena, trimmed back to
+# the system after every log (Dask also sets MALLOC_TRIM_THRESHOLD_): the estimator's arrays then cost
+# ~5x the page faults and ~15 ms more system CPU per log than in one process (benchmarks/fleet.py).
+# One arena and glibc's own trim threshold give a worker the memory behaviour of `gyrovert replay`.
+WORKER_ENVIRON = {"MALLOC_ARENA_MAX": 1, "MALLOC_TRIM_THRESHOLD_": None}
+
+
+def batch_config() -> dict:
+    """The Dask settings of the local cluster: BATCH_CONFIG and WORKER_ENVIRON for the spawned workers."""
+    import dask
+    import distributed  # noqa: F401 - registers distributed's defaults in dask.config
+
+    environ = {**dask.config.get("distributed.nanny.pre-spawn-environ"), **WORKER_ENVIRON}
+    return {**BATCH_CONFIG, "distributed.nanny.pre-spawn-environ": environ}
 
 
 @dataclass
@@ -32,11 +55,13 @@ class RunCounts:
 def open_client(stack: ExitStack, scheduler: str, workers: int):
     """A Dask client: a LocalCluster of ``workers`` single-threaded processes on 127.0.0.1 for
     ``local``, else the scheduler at ``scheduler`` (``tcp://HOST:8786``)."""
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler == "local":
+        stack.enter_context(dask.config.set(batch_config()))
         cluster = stack.enter_context(LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                                   host="127.0.0.1", scheduler_port=0, dashboard_address=None,
+                                                   host="127.0.0.1", scheduler_port=0, dashboard_address=":0",
                                                    silence_logs=logging.ERROR))
         return stack.enter_context(Client(cluster))
     return stack.enter_context(Client(scheduler, timeout="20s"))

@@ -110,6 +110,10 @@ def test_the_cluster_table_equals_the_one_worker_local_one(fleet_logs, cluster, 
                          "corrupt/noise.bin"}
     workers = {r["worker"] for r in pq.read_table(out).to_pylist()}
     assert workers <= {"w0", "w1", "w2"} and None not in workers
+    overview = (tmp_path / "cluster_overview.md").read_text()
+    assert "## The 10 flights that stand out most" in overview and "corrupt/noise.bin" in overview
+    assert f"`gyrovert replay {rows['tlog/apm_copter_40min.tlog']['path']} --report fleet_reports/" in overview
+    assert (tmp_path / "cluster_overview.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     hexa = rows["ardupilot/arducopter_hexa_gentle.bin"]
     assert hexa["status"] == "ok" and hexa["format"] == "dataflash" and hexa["vehicle_type"] == "copter"
     assert hexa["samples"] == 2055 and len(hexa["content_hash"]) == 64

@@ -109,7 +109,9 @@ def run(args: argparse.Namespace) -> int:
     md, png = ((args.overview.with_suffix(".md"), args.overview.with_suffix(".png")) if args.overview
                else default_overview_paths(args.output))
     all_rows = list(gatherer.rows.values())
-    write_overview(all_rows, settings_json, args.output, md, png)
+    changed = bool(plan.todo) or len(all_rows) != len(old_rows)
+    if changed or not (md.exists() and png.exists()):  # a re-run with nothing new leaves the overview as it is
+        write_overview(all_rows, settings_json, args.output, md, png)
     c = gatherer.counts
     print(f"gyrovert fleet: {c.replayed} logs replayed, {plan.skipped} already in the table, {c.copies} copies of "
           f"another log, {c.unreadable} unreadable, {c.failed} failed on the cluster")

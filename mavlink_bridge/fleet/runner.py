@@ -133,23 +133,45 @@ def run_on_cluster(client, plan: Plan, settings: Settings, gatherer: Gatherer, r
     start = last_write = time.monotonic()
     done = 0
     progress(0, len(todo))
-    for fut in as_completed(futures):
-        log = log_of[fut.key]
-        if fut.status == "finished":
-            gatherer.add(fut.result())
-        else:  # an exception after the retries, a worker killed too often, or the scheduler lost
-            try:
-                exc = fut.exception()
-                reason = f"{type(exc).__name__}: {exc}"
-            except Exception as why:  # noqa: BLE001 - a cancelled future has no exception to give
-                reason = f"{type(why).__name__}: {why}"
-            gatherer.add(_failed_row(log, f"the cluster gave up on this log ({reason}); run again to retry it"))
-        fut.release()
-        done += 1
+    for batch in as_completed(futures).batches():  # the finished ones since the last look, fetched at once
+        rows = _gather(client, [f for f in batch if f.status == "finished"])
+        for fut in batch:
+            row = rows.get(fut.key)
+            if row is None:  # an exception after the retries, a worker killed too often, the scheduler lost
+                row = _failed_row(log_of[fut.key], f"the cluster gave up on this log ({_reason(fut)}); "
+                                                   "run again to retry it")
+            gatherer.add(row)
+            fut.release()
+        done += len(batch)
         progress(done, len(todo), _eta_note(done, len(todo), start))
         if time.monotonic() - last_write > CHECKPOINT_S:
             checkpoint()
             last_write = time.monotonic()
+
+
+def _gather(client, finished: list) -> dict:
+    """The rows of finished futures by key, in one request; one by one if that fails (a result lost with
+    its worker after finishing is computed again, and that may fail)."""
+    if not finished:
+        return {}
+    try:
+        return dict(zip((f.key for f in finished), client.gather(finished), strict=True))
+    except Exception:  # noqa: BLE001 - whatever it was, each future is asked on its own below
+        out = {}
+        for f in finished:
+            try:
+                out[f.key] = f.result()
+            except Exception:  # noqa: BLE001 - a failed row, with the future's own reason
+                pass
+        return out
+
+
+def _reason(fut) -> str:
+    try:
+        exc = fut.exception()
+        return f"{type(exc).__name__}: {exc}"
+    except Exception as why:  # noqa: BLE001 - a cancelled future has no exception to give
+        return f"{type(why).__name__}: {why}"
 
 
 def default_overview_paths(output: Path) -> tuple[Path, Path]:

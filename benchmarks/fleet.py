@@ -41,7 +41,7 @@ from estimator import FilterParams  # noqa: E402
 from mavlink_bridge.fleet.inputs import find_logs, plan_run  # noqa: E402
 from mavlink_bridge.fleet.runner import Gatherer, run_on_cluster  # noqa: E402
 from mavlink_bridge.fleet.table import write_table  # noqa: E402
-from mavlink_bridge.fleet.task import Settings  # noqa: E402
+from mavlink_bridge.fleet.task import Settings, content_hash  # noqa: E402
 from mavlink_bridge.logs.summary import replay_file  # noqa: E402
 
 SHIPPED = ("ardupilot/arducopter_hexa_gentle.bin", "ardupilot/arduplane_1s.BIN", "px4/sample.ulg",
@@ -159,12 +159,16 @@ def bench_set(name: str, folder: Path, tmp: Path, repeats: int) -> tuple[str, st
     wall_1, cpu_1 = min(one["fleet_wall"]), min(one["fleet_cpu"])
     wall_2, cpu_2 = min(two["fleet_wall"]), min(two["fleet_cpu"])
     typical = statistics.median(one["each"])
+    c0 = time.process_time()
+    for p in find_logs([folder])[0]:
+        content_hash(p.path)
+    hash_ms = 1000 * (time.process_time() - c0) / n
     rate = {k: 60 * n / t for k, t in (("replay", wall_r), ("1", wall_1), ("2", wall_2))}
     over_wall, over_cpu = (wall_1 - wall_r) / n, (cpu_1 - cpu_r) / n
     speed = (f"| {name} | {n} | {rate['replay']:.0f} | {rate['1']:.0f} | {rate['2']:.0f} | "
              f"{rate['2'] / rate['1']:.2f} | {one['start_s']:.1f} / {two['start_s']:.1f} |")
     cost = (f"| {name} | {1000 * typical:.0f} | {1000 * cpu_r / n:.0f} | {1000 * cpu_1 / n:.0f} | "
-            f"{1000 * cpu_2 / n:.0f} | {1000 * over_cpu:.1f} | **{100 * over_cpu / typical:.1f} %** | "
+            f"{1000 * cpu_2 / n:.0f} | {1000 * over_cpu:.1f} | {hash_ms:.1f} | **{100 * over_cpu / typical:.1f} %** | "
             f"{1000 * over_wall:.1f} ({100 * over_wall / typical:.0f} %) |")
     return speed, cost
 
@@ -178,12 +182,13 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp_name:
         tmp = Path(tmp_name)
         sets = [("shipped logs x3", shipped_set(tmp / "shipped"))]
+        t0 = time.perf_counter()
         if not args.quick:
-            t0 = time.perf_counter()
             sets.append(("synthetic 5-min 400 Hz .bin", synthetic_set(tmp / "synthetic")))
         if args.long:
             sets.append(("synthetic 20-min 400 Hz .bin", synthetic_set(tmp / "synthetic20", n=4, duration_s=1200.0)))
-            print(f"(synthesised the 5-minute logs in {time.perf_counter() - t0:.1f} s)\n")
+        if len(sets) > 1:
+            print(f"(synthesised the logs in {time.perf_counter() - t0:.1f} s)\n")
         load = os.getloadavg()[0]
         results = [bench_set(name, folder, tmp, args.repeats) for name, folder in sets]
         print(f"## gyrovert fleet on a LocalCluster: {os.cpu_count()} CPUs, load average {load:.1f} before, "
@@ -194,9 +199,10 @@ def main() -> None:
         print("\n".join(r[0] for r in results))
         print("\nCost per log, CPU time (client, scheduler, nannies and workers; not inflated by other users):\n")
         print("| logs | typical (median) replay [ms CPU] | replay, 1 process [ms CPU/log] | fleet, 1 worker "
-              "[ms CPU/log] | fleet, 2 workers [ms CPU/log] | overhead [ms CPU/log] | overhead / typical replay | "
+              "[ms CPU/log] | fleet, 2 workers [ms CPU/log] | overhead [ms CPU/log] | of which the SHA-256 [ms] | "
+              "overhead / typical replay | "
               "overhead, wall clock [ms/log] |")
-        print("|---|---:|---:|---:|---:|---:|---:|---:|")
+        print("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
         print("\n".join(r[1] for r in results))
 
 

@@ -131,7 +131,7 @@ def markdown(all_rows: list[dict], settings_json: str | None, table_path: Path, 
     copies = sum(r["status"] == "copy" for r in all_rows)
     hours = sum(r.get("duration_s") or 0 for r in ok) / 3600
     lines = [f"# gyrovert fleet: {len(all_rows)} logs", "",
-             f"Table: `{table_path}`. Logs read: {len(ok)} ({hours:.2f} h of IMU data); unreadable: "
+             f"Table: `{shown_path(str(table_path))}`. Logs read: {len(ok)} ({hours:.2f} h of IMU data); unreadable: "
              f"{sum(r['status'] == 'error' for r in bad)}; failed on the cluster (run again): "
              f"{sum(r['status'] == 'failed' for r in bad)}; copies of another log: {copies}.", "",
              f"![fleet overview]({png_path.name})", "", "## Distributions", "",

@@ -217,7 +217,7 @@ def test_every_broad_trial_right_is_clean_and_each_wrong_unit_is_named(shared_da
 def test_on_a_flight_log_findings_are_warnings_with_the_way_round(records):
     import argparse
 
-    from mavlink_bridge.cli.input_units import checked_table
+    from mavlink_bridge.files.units import checked_table
 
     table, _ = read_imu_csv(records["px4"][0])
     from dataclasses import replace

@@ -23,7 +23,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reference-out", type=Path, metavar="REF.csv",
                    help="also write the autopilot's attitude as t,qw,qx,qy,qz")
     add_log_selection(p)
-    from .input_units import add_unit_arguments
+    from ..files.units import add_unit_arguments
 
     add_unit_arguments(p)
 
@@ -33,7 +33,7 @@ def run(args: argparse.Namespace) -> int:
     from mavlink_bridge.files.csvio import write_imu_csv, write_reference_csv
     from mavlink_bridge.logs import LogFormatError, read_log
 
-    from .input_units import InputUnitsError, checked_table
+    from ..files.units import InputUnitsError, checked_table
 
     try:
         check_outputs([(args.output, "-o", False), (args.reference_out, "--reference-out", False)])

@@ -43,7 +43,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--offline", action="store_true",
                    help="acausal estimate for log analysis: a forward and a backward pass, using the future too")
-    from .input_units import add_unit_arguments
+    from ..files.units import add_unit_arguments
 
     add_unit_arguments(p)
     add_filter_arguments(p)
@@ -66,32 +66,12 @@ def run(args: argparse.Namespace) -> int:
 def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
                 reference: Path | None = None, offline: bool = False, units=None):
     """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
-    from mavlink_bridge.analysis.report import replay_log, write_report
-    from mavlink_bridge.analysis.scoring import score_against_reference
-    from mavlink_bridge.files.csvio import read_attitude_csv, write_estimate_csv
-    from mavlink_bridge.files.jsonio import json_ready, write_json
-    from mavlink_bridge.logs import LogFormatError, ReferenceAttitude, read_log
+    from mavlink_bridge.analysis.replay_file import replay_file
+    from mavlink_bridge.analysis.report import write_report
+    from mavlink_bridge.files.csvio import write_estimate_csv
+    from mavlink_bridge.files.jsonio import write_json
 
-    from .input_units import checked_table, reference_time_factor, units_from_args
-
-    log = read_log(path, imu=imu, boot=boot)
-    if len(log.imu) == 0:
-        raise LogFormatError(f"{path}: no usable IMU sample ({log.counts.summary()})")
-    units = units or argparse.Namespace()
-    log.imu, unit_warnings, findings = checked_table(log.imu, log.format, units, path, gravity_m_s2=params.gravity_m_s2,
-                                                     max_gap_s=params.max_gap_s)
-    scored = None
-    if reference is not None:
-        t_ref, q_ref, scored, _ = read_attitude_csv(reference)
-        t_ref = t_ref * reference_time_factor(log.imu.t_s, t_ref, units_from_args(units)[0])
-        log.reference = ReferenceAttitude(t_ref, q_ref, f"{reference}")
-    r = replay_log(log, params, offline=offline)
-    if findings:
-        r.summary["input_findings"] = json_ready(findings)
-        r.summary["input_warnings"] = unit_warnings
-    if reference is not None:  # a reference file: also the benchmark's score (exact sample match, `scored` rows)
-        r.summary["score"] = json_ready(score_against_reference(r.estimate.t_s, r.estimate.q, log.imu.accel_m_s2,
-                                                                log.reference.t_s, log.reference.q, scored))
+    r = replay_file(path, params, imu=imu, boot=boot, reference=reference, offline=offline, units=units)
     if output is not None:
         write_estimate_csv(output, r.estimate)
         r.summary["output"] = str(output)
@@ -114,7 +94,7 @@ def _job(path: Path, params, imu, boot, output, report, offline=False, units=Non
 
 def _unit_args(args: argparse.Namespace) -> argparse.Namespace:
     """The input-unit options alone (picklable, for the worker processes)."""
-    from .input_units import OPTIONS
+    from ..files.units import OPTIONS
 
     return argparse.Namespace(**{o[2:].replace("-", "_"): getattr(args, o[2:].replace("-", "_"), None)
                                  for o in OPTIONS.values()})
@@ -174,7 +154,7 @@ def _run_one(args: argparse.Namespace) -> int:
     from mavlink_bridge.files.jsonio import dumps
     from mavlink_bridge.logs import LogFormatError
 
-    from .input_units import InputUnitsError
+    from ..files.units import InputUnitsError
 
     params = args.params
     path = args.inputs[0]

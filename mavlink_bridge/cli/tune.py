@@ -63,7 +63,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--gravity-m-s2", dest="gravity", type=positive_float, default=None, metavar="G",
                    help="local gravity in m/s^2 for eqs. (6), (7) (default 9.80665)")
     hidden_alias(p, "--gravity", "gravity", type=positive_float)
-    from .input_units import add_unit_arguments
+    from ..files.units import add_unit_arguments
 
     add_unit_arguments(p)
 
@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
         log = read_log(args.input, imu=args.imu, boot=args.boot)
     except LogFormatError as exc:
         return fail(PROG, str(exc), EXIT_INPUT)
-    from .input_units import InputUnitsError, checked_table
+    from ..files.units import InputUnitsError, checked_table
 
     try:
         table, unit_warnings, _ = checked_table(log.imu, log.format, args, args.input, gravity_m_s2=gravity,

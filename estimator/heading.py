@@ -135,9 +135,13 @@ class HeadingParams:
     """Parameters of :class:`HeadingFilter`. Defaults are VQF's (Laidig and Seel 2023, table 1) except
     where said."""
 
-    heading_tau_s: float = 9.0
+    heading_tau_s: float = 25.0
     """Time constant of the heading correction (s): the magnetometer's heading is low-passed with
-    ``1 / (1 + p tau)``, the gyro's yaw high-passed. VQF's ``tauMag``, 9 s."""
+    ``1 / (1 + p tau)``, the gyro's yaw high-passed. It trades the magnetometer's heading error (the field's
+    inhomogeneity where the vehicle moves, and the tilt error times ``tan(dip)`` in the tilt compensation)
+    against the drift of the gyro's yaw. Default 25 s, chosen on the BROAD TUNE trials (mean heading RMSE
+    2.75 / 1.95 / 1.81 deg at 9 / 25 / 40 s; 40 s lost on the slow trial 01, where the bias drift shows);
+    VQF's ``tauMag`` is 9 s. A vehicle whose gyro drifts faster than 0.05 deg/s wants it shorter."""
     norm_threshold: float = 0.1
     """Relative difference of the field norm from the reference that marks a disturbance (VQF's
     ``magNormTh``, 0.1)."""
@@ -169,8 +173,13 @@ class HeadingParams:
     """Magnetic declination, rad, positive east: the horizontal field points this far east of true north.
     0 gives magnetic heading. From ``--declination-deg`` or the World Magnetic Model at the position."""
     max_gap_s: float = 0.5
-    """Longest step (s) counted in the timers and the gain; a longer gap counts as this long (the
-    tilt filter's ``max_gap_s``)."""
+    """Longest step (s) between magnetometer samples counted in the timers and the gain; a longer gap counts
+    as this long (the tilt filter's ``max_gap_s``)."""
+    skip_repeated: bool = True
+    """A sample equal in all three axes to the previous one is not a new measurement (a magnetometer slower
+    than the IMU, its last value held): it is not used. Paired with the current attitude a held sample is off
+    by the rotation since it was measured (BROAD: 29 % of the samples of trial 06 are held, at up to
+    900 deg/s). Default True."""
     calibration: MagCalibration = field(default_factory=MagCalibration)
     """Hard- and soft-iron correction applied to every sample before anything else."""
 
@@ -213,8 +222,16 @@ class HeadingState:
     samples_skipped: int = 0
     """Samples whose attitude input was not finite or whose time did not increase (output held)."""
     mag_skipped: int = 0
-    """Samples whose magnetometer was missing, not finite, zero or too vertical (heading held on the gyro)."""
+    """Samples without a new usable magnetometer value: missing, not finite, zero, repeated (see
+    ``skip_repeated``) or too vertical."""
     q_last: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    t_mag_s: float = math.nan
+    """Time of the last magnetometer sample used (the gain and the timers count magnetometer time)."""
+    mag_last: tuple[float, float, float] = (math.nan, math.nan, math.nan)
+    """The last raw magnetometer sample, to recognise a repeated (not updated) one."""
+    mag_source: int = 0
+    """The :class:`HeadingSource` of the last magnetometer sample: it holds until the next one, within
+    ``max_gap_s``."""
 
 
 class HeadingDiagnostics(NamedTuple):
@@ -239,7 +256,8 @@ class HeadingDiagnostics(NamedTuple):
 
 _ST = [f.name for f in fields(HeadingState)]
 _I = {name: i for i, name in enumerate(_ST)}
-(I_DELTA, I_T, I_N, I_RN, I_RD, I_CN, I_CD, I_CT, I_DIST, I_UT, I_RT, I_SKIP, I_MSKIP, I_Q) = range(len(_ST))
+(I_DELTA, I_T, I_N, I_RN, I_RD, I_CN, I_CD, I_CT, I_DIST, I_UT, I_RT, I_SKIP, I_MSKIP, I_Q, I_TM, I_MLAST,
+ I_MSRC) = range(len(_ST))
 
 
 def _wrap(a: float) -> float:
@@ -314,20 +332,23 @@ def _step(s: list, p: HeadingParams, t: float, q: tuple, gyro: tuple, mag: tuple
             dt == 0.0 and s[I_T] == t):
         s[I_SKIP] += 1
         return s[I_Q], _diag(s, HeadingSource.GYRO, 0.0, nan, nan, nan)
-    dt = min(dt, p.max_gap_s)
     s[I_T] = t
     out = _yawed(s[I_DELTA], qw, qx, qy, qz)
     fallback = HeadingSource.GNSS if gnss else HeadingSource.GYRO
     m = None
     if mag is not None:
-        mx, my, mz = (float(v) for v in mag)
-        if math.isfinite(mx + my + mz):
-            m = p.calibration.apply(mx, my, mz)
+        raw = (float(mag[0]), float(mag[1]), float(mag[2]))
+        if math.isfinite(raw[0] + raw[1] + raw[2]) and not (p.skip_repeated and raw == s[I_MLAST]):
+            m = p.calibration.apply(*raw)
+            s[I_MLAST] = raw
     norm = math.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]) if m is not None else 0.0
     if norm <= 0.0:
         s[I_MSKIP] += 1
         s[I_Q] = out
-        return out, _diag(s, fallback, 0.0, nan, nan, nan)
+        recent = s[I_MSRC] == HeadingSource.MAGNETOMETER and t - s[I_TM] <= p.max_gap_s
+        return out, _diag(s, HeadingSource.MAGNETOMETER if recent else fallback, 0.0, nan, nan, nan)
+    dt = min(t - s[I_TM], p.max_gap_s) if s[I_TM] == s[I_TM] else 0.0
+    s[I_TM] = t
     mn, me, md = _rotate(*out, *m)
     horizontal = math.hypot(mn, me)
     dip = math.atan2(md, horizontal)
@@ -336,6 +357,7 @@ def _step(s: list, p: HeadingParams, t: float, q: tuple, gyro: tuple, mag: tuple
     if horizontal < p.min_horizontal_fraction * norm:
         s[I_MSKIP] += 1
         s[I_Q] = out
+        s[I_MSRC] = fallback
         return out, _diag(s, fallback, 0.0, nan, norm, dip)
     err = _wrap(p.declination_rad - math.atan2(me, mn))
     k = _gain(s, p, dt)
@@ -344,7 +366,8 @@ def _step(s: list, p: HeadingParams, t: float, q: tuple, gyro: tuple, mag: tuple
         s[I_DELTA] = _wrap(s[I_DELTA] + k * err)
         out = _yawed(s[I_DELTA], qw, qx, qy, qz)
     s[I_Q] = out
-    return out, _diag(s, HeadingSource.MAGNETOMETER if k > 0.0 else fallback, k, err, norm, dip)
+    s[I_MSRC] = HeadingSource.MAGNETOMETER if k > 0.0 else fallback
+    return out, _diag(s, s[I_MSRC], k, err, norm, dip)
 
 
 def _diag(s: list, source: HeadingSource, k: float, err: float, norm: float, dip: float) -> HeadingDiagnostics:
@@ -370,7 +393,8 @@ class HeadingFilter:
     def state(self) -> HeadingState:
         v = list(self._s)
         v[I_DIST] = bool(v[I_DIST])
-        v[I_N], v[I_SKIP], v[I_MSKIP] = int(v[I_N]), int(v[I_SKIP]), int(v[I_MSKIP])
+        v[I_N], v[I_SKIP], v[I_MSKIP], v[I_MSRC] = int(v[I_N]), int(v[I_SKIP]), int(v[I_MSKIP]), int(v[I_MSRC])
+        v[I_Q], v[I_MLAST] = tuple(v[I_Q]), tuple(v[I_MLAST])
         return HeadingState(*v)
 
     @state.setter
@@ -378,6 +402,7 @@ class HeadingFilter:
         if not isinstance(state, HeadingState):
             raise ValueError(f"state must be a HeadingState, got {type(state).__name__}")
         self._s = [getattr(state, n) for n in _ST]
+        self._s[I_Q], self._s[I_MLAST] = tuple(self._s[I_Q]), tuple(self._s[I_MLAST])
 
     def reset(self) -> None:
         self.state = HeadingState()

@@ -11,6 +11,7 @@ import numpy as np
 from . import kernel as K
 from ._compiled import compiled
 from .complementary import coefficients, initial_state_vector, state_from_vector, state_to_vector
+from .heading import HeadingEstimate, HeadingParams, estimate_heading
 from .params import FilterParams
 from .quaternion import conjugate_array, multiply_array, rotate_array, to_euler_array
 from .types import FilterState
@@ -37,6 +38,8 @@ class Estimate:
     """(N,) time constant of the accelerometer low-pass at each sample."""
     predicted_tilt_sigma_rad: float
     final_state: FilterState
+    heading: HeadingEstimate | None = None
+    """The magnetometer heading stage's results when ``mag`` was given (``q`` then has its heading)."""
 
     def __len__(self) -> int:
         return len(self.t_s)
@@ -78,13 +81,15 @@ def _as_columns(name: str, values, n: int, width: int) -> np.ndarray:
 
 def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
              initial_state: FilterState | None = None, *, airspeed_m_s=None, vel_ned_m_s=None,
-             backend: str | None = None) -> Estimate:
+             backend: str | None = None, mag=None, heading_params: HeadingParams | None = None) -> Estimate:
     """Run the filter over a whole record; the same numbers as calling ``update`` per sample.
 
     ``t_s`` (N,) in s, ``gyro_rad_s`` (N, 3) in rad/s, ``accel_m_s2`` (N, 3) specific force in m/s^2,
     body FRD. Optional aiding: ``airspeed_m_s`` (N,) and ``vel_ned_m_s`` (N, 3), NaN at samples where not
     measured. ``initial_state`` resumes from a saved :class:`FilterState` (split-and-resume equals one run).
     ``backend``: None / "auto" (compiled when numba is installed), "python" or "numba"; the same numbers.
+    ``mag`` (N, 3), body FRD, any unit, NaN where not measured: the heading stage
+    (:mod:`estimator.heading`, ``heading_params``) then corrects the yaw of ``q``; roll and pitch are unchanged.
     """
     params = params if params is not None else FilterParams()
     t = np.asarray(t_s, dtype=float).reshape(-1)
@@ -115,17 +120,26 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
             step(s, c, *row)
             record(s, i, q_out, rates, bias, diag)
 
+    status = diag[:, 0].astype(np.int64)
+    heading = None
+    if mag is not None:
+        from .types import Status
+
+        heading = estimate_heading(t, q_out, gyro, mag, heading_params,
+                                   gnss_heading=(status & Status.AIDED_VELOCITY) > 0)
+        q_out = heading.q
     return Estimate(
         t_s=t.copy(),
         q=q_out,
         rates_rad_s=rates,
-        status=diag[:, 0].astype(np.int64),
+        status=status,
         accel_weight=diag[:, 1],
         tilt_error_rad=diag[:, 2],
         gyro_bias_rad_s=bias,
         tau_s=diag[:, 3],
         predicted_tilt_sigma_rad=params.predicted_tilt_sigma_rad,
         final_state=state_from_vector(s),
+        heading=heading,
     )
 
 

@@ -322,11 +322,27 @@ def _gain(s: list, p: HeadingParams, dt: float) -> float:
     return k
 
 
+def _vector(v) -> tuple[float, float, float] | None:
+    """Three finite floats, or None for anything else (missing, NaN, not a 3-vector)."""
+    if v is None:
+        return None
+    try:
+        x, y, z = (float(a) for a in v)
+    except (TypeError, ValueError):
+        return None
+    return (x, y, z) if math.isfinite(x + y + z) else None
+
+
 def _step(s: list, p: HeadingParams, t: float, q: tuple, gyro: tuple, mag: tuple | None, gnss: bool
           ) -> tuple[tuple[float, float, float, float], HeadingDiagnostics]:
     nan = math.nan
-    qw, qx, qy, qz = (float(v) for v in q)
-    t = float(t)
+    try:
+        qw, qx, qy, qz = (float(v) for v in q)
+        t = float(t)
+    except (TypeError, ValueError):
+        qw = qx = qy = qz = t = nan
+    if t - s[I_T] < -p.max_gap_s:  # the clock was reset (a reboot): start its count again, keep the heading
+        s[I_T] = s[I_TM] = nan
     dt = t - s[I_T] if s[I_T] == s[I_T] else 0.0
     if not (math.isfinite(qw + qx + qy + qz + t) and qw * qw + qx * qx + qy * qy + qz * qz > 0.5) or dt < 0.0 or (
             dt == 0.0 and s[I_T] == t):
@@ -336,11 +352,10 @@ def _step(s: list, p: HeadingParams, t: float, q: tuple, gyro: tuple, mag: tuple
     out = _yawed(s[I_DELTA], qw, qx, qy, qz)
     fallback = HeadingSource.GNSS if gnss else HeadingSource.GYRO
     m = None
-    if mag is not None:
-        raw = (float(mag[0]), float(mag[1]), float(mag[2]))
-        if math.isfinite(raw[0] + raw[1] + raw[2]) and not (p.skip_repeated and raw == s[I_MLAST]):
-            m = p.calibration.apply(*raw)
-            s[I_MLAST] = raw
+    raw = _vector(mag)
+    if raw is not None and not (p.skip_repeated and raw == s[I_MLAST]):
+        m = p.calibration.apply(*raw)
+        s[I_MLAST] = raw
     norm = math.sqrt(m[0] * m[0] + m[1] * m[1] + m[2] * m[2]) if m is not None else 0.0
     if norm <= 0.0:
         s[I_MSKIP] += 1
@@ -352,8 +367,8 @@ def _step(s: list, p: HeadingParams, t: float, q: tuple, gyro: tuple, mag: tuple
     mn, me, md = _rotate(*out, *m)
     horizontal = math.hypot(mn, me)
     dip = math.atan2(md, horizontal)
-    rate = math.sqrt(sum(float(g) * float(g) for g in gyro)) if gyro is not None else 0.0
-    _track_field(s, p, dt, norm, dip, rate if math.isfinite(rate) else 0.0)
+    g = _vector(gyro)
+    _track_field(s, p, dt, norm, dip, math.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]) if g is not None else 0.0)
     if horizontal < p.min_horizontal_fraction * norm:
         s[I_MSKIP] += 1
         s[I_Q] = out

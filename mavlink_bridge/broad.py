@@ -51,12 +51,13 @@ def load_broad_trial(path: str | Path) -> BroadTrial:
     rate = float(np.asarray(m["sampling_rate"]).ravel()[0])
     gyr = np.asarray(m["imu_gyr"], float) * _FLU_TO_FRD
     acc = np.asarray(m["imu_acc"], float) * _FLU_TO_FRD
+    mag = np.asarray(m["imu_mag"], float) * _FLU_TO_FRD * 0.01 if "imu_mag" in m else None  # uT -> gauss
     q_b = np.asarray(m["opt_quat"], float)
     q = quaternion.multiply_array(quaternion.multiply_array(_Q_ENU_TO_NED, q_b), _Q_FRD_TO_FLU)
     q = np.where(q[:, :1] < 0, -q, q)
     n = len(gyr)
     t = np.arange(n) / rate
-    return BroadTrial(name=path.stem, imu=ImuTable(t_s=t, gyro_rad_s=gyr, accel_m_s2=acc), q_ref=q,
+    return BroadTrial(name=path.stem, imu=ImuTable(t_s=t, gyro_rad_s=gyr, accel_m_s2=acc, mag_gauss=mag), q_ref=q,
                       movement=np.asarray(m["movement"]).ravel().astype(bool), sampling_rate_hz=rate)
 
 

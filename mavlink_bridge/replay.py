@@ -22,6 +22,7 @@ import sys
 from pathlib import Path
 
 from .filter_options import add_filter_arguments, params_from_args
+from .heading_options import add_mag_arguments, heading_params_for
 
 HELP = "estimate attitude for every sample of a flight log (.bin, .tlog, .ulg) or IMU CSV file"
 
@@ -43,6 +44,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--offline", action="store_true",
                    help="acausal estimate for log analysis: a forward and a backward pass, using the future too")
     add_filter_arguments(p)
+    add_mag_arguments(p)
+
+
+def _mag_options(args: argparse.Namespace) -> dict:
+    """The heading options, as a plain dict a worker process can take."""
+    return {k: getattr(args, k, None) for k in ("mag", "declination_deg", "mag_calibration", "mag_tau_s")}
 
 
 def score_against_reference(t_s, q_est, accel_m_s2, t_ref, q_ref, scored) -> dict:
@@ -109,15 +116,19 @@ def run(args: argparse.Namespace) -> int:
 def _write_output(path: Path, est) -> None:
     from .csv_contract import write_estimate_csv
 
-    write_estimate_csv(path, est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, {
-        "status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
-        "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1],
-        "bias_z": est.gyro_bias_rad_s[:, 2], "tau": est.tau_s})
+    extra = {"status": est.status, "accel_weight": est.accel_weight, "tilt_error": est.tilt_error_rad,
+             "bias_x": est.gyro_bias_rad_s[:, 0], "bias_y": est.gyro_bias_rad_s[:, 1],
+             "bias_z": est.gyro_bias_rad_s[:, 2], "tau": est.tau_s}
+    if getattr(est, "heading", None) is not None:  # 0 gyro, 1 magnetometer, 2 GNSS; 1 = field disturbed
+        extra |= {"heading_source": est.heading.source, "mag_disturbed": est.heading.disturbed.astype(int)}
+    write_estimate_csv(path, est.t_s, est.q, est.roll_rad, est.pitch_rad, est.yaw_rad, extra)
 
 
 def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
-                reference: Path | None = None, offline: bool = False):
+                reference: Path | None = None, offline: bool = False, mag_options: dict | None = None):
     """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
+    import numpy as np
+
     from .csv_contract import read_attitude_csv
     from .logs import LogFormatError, ReferenceAttitude, read_log
     from .logs.report import replay_log, write_report
@@ -128,7 +139,13 @@ def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report:
     if reference is not None:
         t_ref, q_ref, _, _ = read_attitude_csv(reference)
         log.reference = ReferenceAttitude(t_ref, q_ref, f"{reference}")
-    r = replay_log(log, params, offline=offline)
+    m = log.imu.mag_gauss
+    try:
+        heading, notes = heading_params_for(argparse.Namespace(**(mag_options or {})),
+                                            m is not None and bool(np.isfinite(m).any()), log.params, log.position_deg)
+    except ValueError as exc:
+        raise LogFormatError(f"{path}: {exc}") from exc
+    r = replay_log(log, params, offline=offline, heading=heading, heading_notes=notes)
     if output is not None:
         _write_output(output, r.estimate)
         r.summary["output"] = str(output)
@@ -139,12 +156,12 @@ def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report:
     return r.summary, r
 
 
-def _job(path: Path, params, imu, boot, output, report, offline=False) -> dict:
+def _job(path: Path, params, imu, boot, output, report, offline=False, mag_options=None) -> dict:
     """One log of a many-log run, in a worker process: errors become a row, never a crash."""
     from .logs import LogFormatError
 
     try:
-        return _replay_one(path, params, imu, boot, output, report, offline=offline)[0]
+        return _replay_one(path, params, imu, boot, output, report, offline=offline, mag_options=mag_options)[0]
     except (LogFormatError, OSError) as exc:
         return {"log": str(path), "error": str(exc)}
 
@@ -169,7 +186,7 @@ def _run_many(args: argparse.Namespace) -> int:
         args.output.mkdir(parents=True, exist_ok=True)
     jobs = [(p, params, args.imu, args.boot,
              args.output / f"{stems[p]}.estimate.csv" if args.output else None,
-             args.report / stems[p] if args.report else None, args.offline) for p in args.inputs]
+             args.report / stems[p] if args.report else None, args.offline, _mag_options(args)) for p in args.inputs]
     summaries: dict[Path, dict] = {}
     from .progress import ProgressBar
 
@@ -207,7 +224,7 @@ def _run_log(args: argparse.Namespace) -> int:
     path = args.inputs[0]
     try:
         summary, _ = _replay_one(path, params, args.imu, args.boot, args.output, args.report, args.reference,
-                                 offline=args.offline)
+                                 offline=args.offline, mag_options=_mag_options(args))
     except (LogFormatError, CsvContractError, OSError) as exc:
         print(f"gyrovert replay: {exc}", file=sys.stderr)
         return 1 if isinstance(exc, LogFormatError) else 2
@@ -243,6 +260,18 @@ def _run_csv(args: argparse.Namespace) -> int:
     run_filter = estimate_offline if args.offline else estimate
     est = run_filter(table.t_s, table.gyro_rad_s, table.accel_m_s2, params, airspeed_m_s=table.airspeed_m_s,
                      vel_ned_m_s=table.vel_ned_m_s)
+    from .logs.heading_report import apply_heading
+
+    has_mag = table.mag_gauss is not None and bool(np.isfinite(table.mag_gauss).any())
+    try:
+        heading, heading_notes = heading_params_for(args, has_mag)
+    except ValueError as exc:
+        print(f"gyrovert replay: {exc}", file=sys.stderr)
+        return 2
+    from .logs.common import LogRead, ReadCounts
+
+    est = apply_heading(LogRead(str(args.input), "csv", table, "", [], None, {}, None, "unknown", ReadCounts()),
+                        est, heading)
     if args.output:
         _write_output(args.output, est)
     dt = np.diff(table.t_s, prepend=table.t_s[0])
@@ -266,6 +295,8 @@ def _run_csv(args: argparse.Namespace) -> int:
         "final_gyro_bias_rad_s": list(est.final_state.gyro_bias_rad_s),
         "predicted_tilt_sigma_deg": float(np.degrees(params.predicted_tilt_sigma_rad)),
         "output": str(args.output) if args.output else None,
+        "heading_source": "magnetometer" if est.heading is not None else "gyro (and GNSS velocity when given)",
+        "heading_notes": heading_notes,
     }
     if ref is not None:
         t_ref, q_ref, scored, _ = ref

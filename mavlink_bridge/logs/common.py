@@ -87,6 +87,10 @@ class LogRead:
     autopilot: str
     """Autopilot and version as found in the log (``"ArduCopter V4.0.3"``), or ``"unknown"``."""
     counts: ReadCounts
+    params: dict[str, float] = field(default_factory=dict)
+    """The autopilot's parameters as logged (ArduPilot PARM / PARAM_VALUE), for example ``COMPASS_OFS_X``."""
+    position_deg: tuple[float, float, float] | None = None
+    """The first GNSS position (latitude, longitude in degrees, altitude in m), for the declination."""
 
     @property
     def duration_s(self) -> float:

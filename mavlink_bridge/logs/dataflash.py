@@ -348,12 +348,14 @@ def read_dataflash(path: str | Path, imu: int = 0, data: bytes | None = None) ->
             counts.records[name] = len(df.offsets[df.by_name[name].type])
     reference = att if att is not None else next(iter(alternatives.values()), None)
 
-    airspeed = vel = None
+    airspeed = vel = position = None
     gps = _instance(df, "GPS", 0)
     if gps is not None:
         name, g = gps
         fix = g["Status"] >= 3 if "Status" in g.dtype.names else np.ones(len(g), bool)
         g = g[fix]
+        if len(g) and _usable(df, name, ("Lat", "Lng", "Alt")):
+            position = tuple(float(df.column(name, g[:1], c)[0]) for c in ("Lat", "Lng", "Alt"))
         if len(g) and _usable(df, name, ("Spd", "GCrs", "VZ")):
             spd = df.column(name, g, "Spd")
             crs = np.radians(df.column(name, g, "GCrs"))
@@ -369,11 +371,28 @@ def read_dataflash(path: str | Path, imu: int = 0, data: bytes | None = None) ->
     autopilot = next((m.split(" (")[0] for m in df.messages_text()
                       if m.startswith(("ArduCopter", "ArduPlane", "ArduRover", "ArduSub", "Rover", "Blimp",
                                        "AntennaTracker", "APM:"))), "ArduPilot (version not logged)")
-    table = ImuTable(t_s=t, gyro_rad_s=gyro, accel_m_s2=accel, airspeed_m_s=airspeed, vel_ned_m_s=vel)
+    mag = None
+    got_mag = _instance(df, "MAG", 0)
+    if got_mag is not None and _usable(df, got_mag[0], ("MagX", "MagY", "MagZ")):
+        name, mrec = got_mag
+        m = np.column_stack([df.column(name, mrec, c) for c in ("MagX", "MagY", "MagZ")]) * 1e-3  # mGauss -> G
+        mag = place_aiding(t, df.time_s(name, mrec), m)
+        counts.records[name] = len(mrec)
+    table = ImuTable(t_s=t, gyro_rad_s=gyro, accel_m_s2=accel, mag_gauss=mag, airspeed_m_s=airspeed,
+                     vel_ned_m_s=vel)
     return LogRead(path=str(path), format="dataflash", imu=table,
                    imu_source=f"{imu_name} instance {imu} (Gyr rad/s, Acc m/s^2, TimeUS)",
                    imu_instances=instances, reference=reference, alternatives=alternatives,
-                   vibration=_vibration(df), autopilot=autopilot, counts=counts)
+                   vibration=_vibration(df), autopilot=autopilot, counts=counts, params=_parameters(df),
+                   position_deg=position)
+
+
+def _parameters(df: DataFlash) -> dict[str, float]:
+    """Every logged parameter, its last value (PARM records)."""
+    recs = df.records("PARM")
+    if recs is None or "Name" not in recs.dtype.names or "Value" not in recs.dtype.names:
+        return {}
+    return {_decode_str(bytes(n)): float(v) for n, v in zip(recs["Name"], recs["Value"], strict=True)}
 
 
 # ---- a writer, for synthetic logs (benchmarks, tests) -------------------------------------------

@@ -73,11 +73,14 @@ def _finite_or_none(x):
     return x
 
 
-def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
+def replay_log(log: LogRead, params=None, offline: bool = False, heading=None, heading_notes=()) -> Replay:
     """Run the estimator over the log (``offline``: the forward-backward estimate, when the estimator
-    has one) and compare it with the log's reference."""
+    has one) and compare it with the log's reference. ``heading``: HeadingParams to take the heading from
+    the log's magnetometer (None: gyro and GNSS only)."""
     import estimator
     from estimator import FilterParams, accel_tilt_array, quaternion
+
+    from .heading_report import apply_heading, heading_summary
 
     params = params if params is not None else FilterParams()
     t = log.imu.t_s
@@ -85,7 +88,7 @@ def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
     if run_filter is None:
         raise ValueError("this estimator has no offline mode (estimator.estimate_offline)")
     kwargs, aiding_used = _aiding_kwargs(log, run_filter)
-    est = run_filter(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, **kwargs)
+    est = apply_heading(log, run_filter(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, **kwargs), heading)
     roll_a, pitch_a = accel_tilt_array(log.imu.accel_m_s2)
     q_acc = quaternion.from_euler_array(roll_a, pitch_a, np.zeros_like(roll_a))
     gated = _gated_mask(est.status)
@@ -131,6 +134,7 @@ def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
         t_matched = ref.t_s[valid]
         summary["reference"] = ref.source
         summary["reference_samples_compared"] = int(valid.sum())
+        summary["heading"] = heading_summary(log, est, list(heading_notes), q_at[valid], ref.q[valid])
         summary["difference"] = summarise_differences(diff)
         summary["difference_accel_only"] = summarise_differences(diff_acc)
         for name, alt in log.alternatives.items():
@@ -140,6 +144,7 @@ def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
                 difference_series(qa[va], ref.q[va]))
     else:
         summary["reference"] = None
+        summary["heading"] = heading_summary(log, est, list(heading_notes))
     return Replay(log, est, q_acc, gated, diff, diff_acc, t_matched, _finite_or_none(summary))
 
 

@@ -217,16 +217,21 @@ def _imu_from(frames: MavlinkFrames, name: str, ardupilot: bool):
     m = frames.frames[name]
     if name == "HIGHRES_IMU":
         t = m["time_usec"].astype(float) * 1e-6
-        acc_scale, gyro_scale, unit = 1.0, 1.0, "m/s^2, rad/s"
+        acc_scale, gyro_scale, mag_scale, unit = 1.0, 1.0, 1.0, "m/s^2, rad/s, gauss"
     else:
         if name == "RAW_IMU" and not ardupilot:
             return None  # raw sensor counts of unknown scale
         t = (m["time_usec"].astype(float) * 1e-6 if "time_usec" in m.dtype.names
              else m["time_boot_ms"].astype(float) * 1e-3)
-        acc_scale, gyro_scale, unit = STANDARD_GRAVITY_M_S2 * 1e-3, 1e-3, "milli-g, milli-rad/s"
+        acc_scale, gyro_scale, mag_scale, unit = STANDARD_GRAVITY_M_S2 * 1e-3, 1e-3, 1e-3, \
+            "milli-g, milli-rad/s, milligauss"
     gyro = np.column_stack([m[c].astype(float) for c in ("xgyro", "ygyro", "zgyro")]) * gyro_scale
     accel = np.column_stack([m[c].astype(float) for c in ("xacc", "yacc", "zacc")]) * acc_scale
-    return t, gyro, accel, f"{name} ({unit})"
+    mag = np.column_stack([m[c].astype(float) for c in ("xmag", "ymag", "zmag")]) * mag_scale
+    if name == "HIGHRES_IMU" and "fields_updated" in m.dtype.names:
+        mag[(m["fields_updated"].astype(int) & 0x1C0) == 0] = np.nan  # bits 6-8: x/y/zmag updated
+    mag[~np.any(mag != 0.0, axis=1)] = np.nan  # all three zero: no magnetometer
+    return t, gyro, accel, mag, f"{name} ({unit})"
 
 
 def read_tlog(path: str | Path, imu: int = 0, data: bytes | None = None, boot: int | None = None) -> LogRead:
@@ -273,7 +278,7 @@ def read_tlog(path: str | Path, imu: int = 0, data: bytes | None = None, boot: i
             imu == 0 and "RAW_IMU" in f and not ardupilot) else ""
         raise LogFormatError(f"{path}: no IMU messages for instance {imu}{extra}; instances in this log: "
                              f"{instances or 'none'} ({counts.summary()})")
-    t, gyro, accel, imu_source = got
+    t, gyro, accel, mag, imu_source = got
     imu_name = imu_source.split(" ")[0]
     imu_pos = frames.positions[imu_name]
     segments = boot_segments(t)
@@ -290,8 +295,10 @@ def read_tlog(path: str | Path, imu: int = 0, data: bytes | None = None, boot: i
         counts.notes.append(f"the log holds {len(segments)} boots of the autopilot ({lengths}); using boot {boot}"
                             f" (choose another with --boot K)")
         counts.skip("IMU samples of other boots", len(t) - (b - a))
-    t, gyro, accel = t[a:b], gyro[a:b], accel[a:b]
+    t, gyro, accel, mag = t[a:b], gyro[a:b], accel[a:b], mag[a:b]
+    t_raw = t
     t, gyro, accel = clean_imu(t, gyro, accel, counts)
+    mag = place_aiding(t, t_raw, mag) if np.isfinite(mag).any() else None
     keep = {name: (p >= lo) & (p < hi) for name, p in frames.positions.items()}
     f = {name: m[keep[name]] for name, m in f.items()}
 
@@ -334,9 +341,13 @@ def read_tlog(path: str | Path, imu: int = 0, data: bytes | None = None, boot: i
         counts.notes.append("no AHRS_TRIM_X/Y parameter in this telemetry log: the reference attitude may "
                             "differ from the IMU's frame by the board trim")
 
-    vel = airspeed = None
+    vel = airspeed = position = None
     if "GLOBAL_POSITION_INT" in f and len(f["GLOBAL_POSITION_INT"]):
         g = f["GLOBAL_POSITION_INT"]
+        fixed = (g["lat"] != 0) | (g["lon"] != 0)
+        if fixed.any():
+            k = int(np.argmax(fixed))
+            position = (float(g["lat"][k]) * 1e-7, float(g["lon"][k]) * 1e-7, float(g["alt"][k]) * 1e-3)
         v = np.column_stack([g[c].astype(float) for c in ("vx", "vy", "vz")]) * 0.01
         vel = place_aiding(t, g["time_boot_ms"].astype(float) * 1e-3, v)
     if "VFR_HUD" in f and len(f["VFR_HUD"]):
@@ -350,10 +361,11 @@ def read_tlog(path: str | Path, imu: int = 0, data: bytes | None = None, boot: i
                               np.column_stack([v[c].astype(float) for c in ("vibration_x", "vibration_y",
                                                                              "vibration_z")]),
                               sum(v[c].astype(float) for c in ("clipping_0", "clipping_1", "clipping_2")))
-    table = ImuTable(t_s=t, gyro_rad_s=gyro, accel_m_s2=accel, airspeed_m_s=airspeed, vel_ned_m_s=vel)
+    table = ImuTable(t_s=t, gyro_rad_s=gyro, accel_m_s2=accel, mag_gauss=mag, airspeed_m_s=airspeed,
+                     vel_ned_m_s=vel)
     return LogRead(path=str(path), format="tlog", imu=table, imu_source=f"{imu_source}, instance {imu}",
                    imu_instances=instances, reference=reference, alternatives=alternatives,
-                   vibration=vibration, autopilot=autopilot, counts=counts)
+                   vibration=vibration, autopilot=autopilot, counts=counts, params=params, position_deg=position)
 
 
 def looks_like_tlog(head: bytes) -> bool:

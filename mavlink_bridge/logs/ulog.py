@@ -17,7 +17,8 @@ from .common import LogFormatError, LogRead, ReadCounts, ReferenceAttitude, clea
 
 __all__ = ["read_ulog", "looks_like_ulog", "TOPICS"]
 
-TOPICS = ["sensor_combined", "vehicle_attitude", "vehicle_local_position", "airspeed", "airspeed_validated"]
+TOPICS = ["sensor_combined", "vehicle_attitude", "vehicle_local_position", "airspeed", "airspeed_validated",
+          "vehicle_magnetometer", "sensor_mag", "vehicle_global_position"]
 ULOG_MAGIC = b"ULog\x01\x12\x35"
 
 
@@ -82,11 +83,25 @@ def read_ulog(path: str | Path, imu: int = 0) -> LogRead:
             airspeed = place_aiding(t, a["timestamp"].astype(float) * 1e-6, a[field].astype(float))
             counts.records[topic] = len(a[field])
             break
+    mag = None
+    for topic, cols in (("vehicle_magnetometer", [f"magnetometer_ga[{i}]" for i in range(3)]),
+                        ("sensor_mag", ["x", "y", "z"])):
+        mt = _topic(ulog, topic)
+        if mt is not None and all(c in mt for c in cols):  # gauss, body FRD (calibrated in vehicle_magnetometer)
+            mag = place_aiding(t, mt["timestamp"].astype(float) * 1e-6,
+                               np.column_stack([mt[c] for c in cols]).astype(float))
+            counts.records[topic] = len(mt["timestamp"])
+            break
+    position = None
+    gp = _topic(ulog, "vehicle_global_position")
+    if gp is not None and all(k in gp for k in ("lat", "lon", "alt")) and len(gp["lat"]):
+        position = (float(gp["lat"][0]), float(gp["lon"][0]), float(gp["alt"][0]))
     info = ulog.msg_info_dict
     autopilot = "PX4" + (f" {info['ver_sw'][:8]}" if "ver_sw" in info else "") + (
         f" on {info['ver_hw']}" if "ver_hw" in info else "")
-    table = ImuTable(t_s=t, gyro_rad_s=gyro, accel_m_s2=accel, airspeed_m_s=airspeed, vel_ned_m_s=vel)
-    return LogRead(path=str(path), format="ulog", imu=table,
+    table = ImuTable(t_s=t, gyro_rad_s=gyro, accel_m_s2=accel, mag_gauss=mag, airspeed_m_s=airspeed,
+                     vel_ned_m_s=vel)
+    return LogRead(path=str(path), format="ulog", imu=table, position_deg=position,
                    imu_source=f"sensor_combined instance {imu} (gyro_rad rad/s, accelerometer_m_s2 m/s^2)",
                    imu_instances=instances, reference=reference, alternatives={}, vibration=None,
                    autopilot=autopilot, counts=counts)

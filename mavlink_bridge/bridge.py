@@ -33,6 +33,7 @@ from pathlib import Path
 from estimator import ComplementaryFilter, FilterParams, ImuSample, Status
 
 from . import decode, encode
+from .bridge_heading import BridgeHeading
 from .bridge_options import BridgeOptions
 from .connection import open_link
 from .logfmt import event
@@ -72,6 +73,7 @@ class Bridge:
         self.filter.update(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, -9.80665))  # load / compile the kernel now, not
         self.filter.reset()  # on the autopilot's first sample
         self.clock = SampleClock(params.max_gap_s)
+        self.heading = BridgeHeading(opts.mag, opts.declination, params.max_gap_s)
         self.streams = StreamRequester()
         self.count: Counter[str] = Counter()
         self.autopilot: tuple[int, int] | None = None
@@ -198,6 +200,7 @@ class Bridge:
                 self.count["airspeed_received"] += 1
         elif kind == "GLOBAL_POSITION_INT":
             self.vel_ned_new = decode.decode_velocity_ned(msg)
+            self.heading.on_position(msg, self.log)
             self.count["velocity_received"] += 1
         elif kind == "SYSTEM_TIME":
             if int(msg.time_unix_usec) > 0:
@@ -273,6 +276,7 @@ class Bridge:
         airspeed, vel = self.airspeed_new, self.vel_ned_new
         self.airspeed_new = self.vel_ned_new = None
         att = self.filter.update_sample(ImuSample(t_s, gyro, accel, airspeed_m_s=airspeed, vel_ned_m_s=vel))
+        att = self.heading.update(att, gyro, r.mag, c)
         st = att.diagnostics.status
         if st & Status.RESET:
             c["estimator_resets"] += 1
@@ -338,8 +342,8 @@ class Bridge:
         if o.diagnostics_rate_hz and now >= self._next_diag:
             self._next_diag = now + 1.0 / o.diagnostics_rate_hz
             if self.last_att is not None and not self.autopilot_lost:
-                for buf in encode.encode_named_floats(self.mav, encode.diagnostic_values(self.last_att),
-                                                      self.last_att_boot_ms):
+                values = encode.diagnostic_values(self.last_att) | self.heading.diagnostic_values()
+                for buf in encode.encode_named_floats(self.mav, values, self.last_att_boot_ms):
                     self.link.send(buf)
         if now >= self._next_status:
             self._next_status = now + o.status_interval_s

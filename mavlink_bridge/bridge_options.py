@@ -57,6 +57,12 @@ class BridgeOptions:
     """Write the counters as JSON here at every status line and at exit."""
     log_format: str = "text"
     """``text`` or ``json`` log lines on stderr."""
+    mag: str = "auto"
+    """Heading from the magnetometer in the IMU message: ``auto`` (when it carries one), ``on`` (and warn when it
+    does not), ``off`` (yaw from the gyro and GNSS velocity only)."""
+    declination: str = "wmm"
+    """Magnetic declination: ``wmm`` (the World Magnetic Model at the first GLOBAL_POSITION_INT fix, needs
+    pygeomag; 0 until then) or a number in degrees east."""
 
     def __post_init__(self) -> None:
         if self.autopilot not in decode.PROFILES:
@@ -78,6 +84,15 @@ class BridgeOptions:
             v = getattr(self, name)
             if not (isinstance(v, int) and 0 <= v <= 255):
                 raise ValueError(f"{name} must be an integer 0..255, got {v!r}")
+        if self.mag not in ("auto", "on", "off"):
+            raise ValueError(f"mag must be 'auto', 'on' or 'off', got {self.mag!r}")
+        if self.declination != "wmm":
+            try:
+                d = float(self.declination)
+            except ValueError:
+                d = math.nan
+            if not (math.isfinite(d) and abs(d) <= 180.0):
+                raise ValueError(f"declination must be 'wmm' or degrees east in [-180, 180], got {self.declination!r}")
         if self.log_format not in ("text", "json"):
             raise ValueError(f"log_format must be 'text' or 'json', got {self.log_format!r}")
 

@@ -20,6 +20,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="also write the autopilot's attitude as t,qw,qx,qy,qz")
     p.add_argument("--imu", type=int, default=0, metavar="N", help="IMU instance (0 = first; default 0)")
     p.add_argument("--boot", type=int, metavar="K", help="boot of a multi-boot telemetry log (default: longest)")
+    p.add_argument("--mag", choices=("auto", "on", "off"), default="auto",
+                   help="write the magnetometer as mx,my,mz [gauss]: auto (when the log has one), on (require "
+                        "it), off (leave it out)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -32,6 +35,11 @@ def run(args: argparse.Namespace) -> int:
         log = read_log(args.input, imu=args.imu, boot=args.boot)
     except LogFormatError as exc:
         print(f"gyrovert convert: {exc}", file=sys.stderr)
+        return 1
+    if args.mag == "off":
+        log.imu.mag_gauss = None
+    elif args.mag == "on" and log.imu.mag_gauss is None:
+        print(f"gyrovert convert: {args.input}: --mag on, but the log has no magnetometer data", file=sys.stderr)
         return 1
     write_imu_csv(args.output, log.imu)
     print(f"gyrovert convert: {args.input} ({log.format}, {log.autopilot}): {log.counts.summary()}")

@@ -76,6 +76,8 @@ class ImuReading:
     gyro_clipped: bool
     accel_valid: bool = True
     gyro_valid: bool = True
+    mag: tuple[float, float, float] | None = None
+    """Magnetometer, gauss, body FRD; None when the message has none (all zero) or did not update it."""
 
 
 def imu_instance(msg) -> int:
@@ -108,12 +110,13 @@ def decode_imu(msg, profile: UnitProfile) -> ImuReading | None:
             accel_m_s2=(float(msg.xacc), float(msg.yacc), float(msg.zacc)),
             accel_clipped=False, gyro_clipped=False,
             accel_valid=(flags & _HR_ACCEL) == _HR_ACCEL,
-            gyro_valid=(flags & _HR_GYRO) == _HR_GYRO)
+            gyro_valid=(flags & _HR_GYRO) == _HR_GYRO,
+            mag=_mag(float(msg.xmag), float(msg.ymag), float(msg.zmag), 1.0) if flags & _HR_MAG == _HR_MAG else None)
     if kind == "RAW_IMU":
-        sa, sg = profile.raw_accel_m_s2_per_lsb, profile.raw_gyro_rad_s_per_lsb
+        sa, sg, sm = profile.raw_accel_m_s2_per_lsb, profile.raw_gyro_rad_s_per_lsb, profile.raw_mag_gauss_per_lsb
         time_us = int(msg.time_usec)
     elif kind in ("SCALED_IMU", "SCALED_IMU2", "SCALED_IMU3"):
-        sa, sg = MILLI_G_M_S2, 1e-3
+        sa, sg, sm = MILLI_G_M_S2, 1e-3, 1e-3
         time_us = int(msg.time_boot_ms) * 1000
     else:
         return None
@@ -124,7 +127,15 @@ def decode_imu(msg, profile: UnitProfile) -> ImuReading | None:
         gyro_rad_s=(gx * sg, gy * sg, gz * sg),
         accel_m_s2=(ax * sa, ay * sa, az * sa),
         accel_clipped=_clipped(ax, ay, az),
-        gyro_clipped=_clipped(gx, gy, gz))
+        gyro_clipped=_clipped(gx, gy, gz),
+        mag=_mag(int(msg.xmag), int(msg.ymag), int(msg.zmag), sm))
+
+
+def _mag(x: float, y: float, z: float, scale: float) -> tuple[float, float, float] | None:
+    """The magnetometer in gauss, or None when it is all zero (no magnetometer) or not finite."""
+    if (x == 0 and y == 0 and z == 0) or not math.isfinite(x + y + z):
+        return None
+    return (x * scale, y * scale, z * scale)
 
 
 def decode_airspeed(msg) -> float | None:

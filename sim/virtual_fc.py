@@ -60,6 +60,8 @@ class SampleSource:
     name: str = "flight"
     truth_name: str = "the truth"
     """What ``q_true`` is (a log's own attitude estimate is a reference, not the truth)."""
+    mag_gauss: np.ndarray | None = None
+    """(N, 3) magnetometer, gauss, body FRD, NaN where not measured (the last value is sent until the next)."""
 
     def __post_init__(self) -> None:
         n = len(self.t_s)
@@ -111,7 +113,8 @@ def source_from_log(path: str | Path, imu: int = 0) -> SampleSource:
         near = np.abs(ref.t_s[j] - tab.t_s) <= 0.05
         q[near] = ref.q[j[near]]
     return SampleSource(tab.t_s, tab.gyro_rad_s, tab.accel_m_s2, q, tab.airspeed_m_s, tab.vel_ned_m_s,
-                        name=Path(path).name, truth_name=f"the log's own attitude ({ref.source})" if ref else "none")
+                        name=Path(path).name, truth_name=f"the log's own attitude ({ref.source})" if ref else "none",
+                        mag_gauss=tab.mag_gauss)
 
 
 def source_from_bench(result) -> SampleSource:
@@ -322,6 +325,7 @@ class VirtualFlightController:
         self._euler: list = []  # (recv wall, time_boot_ms, rpy)
         self._epochs: list[tuple[float, float]] = []  # (source time from which it holds, source time of boot)
         self._offline = False
+        self._mag = _held_values(source.mag_gauss, len(source))
 
     # ---- helpers
     def _count(self, key: str, n: int = 1) -> None:
@@ -403,11 +407,13 @@ class VirtualFlightController:
         if self.autopilot == "ardupilot":
             acc = np.clip(np.round(a / G * 1000.0), -32768, 32767).astype(int)
             gyr = np.clip(np.round(g * 1000.0), -32768, 32767).astype(int)
+            mag = np.clip(np.round(self._mag[i] * 1000.0), -32768, 32767).astype(int).tolist()  # milligauss
             return self._pack(ml.MAVLink_raw_imu_message(self._time_usec(ts), *acc.tolist(), *gyr.tolist(),
-                                                         0, 0, 0, 0, 0))
+                                                         *mag, 0, 0))
+        m = self._mag[i]
         return self._pack(ml.MAVLink_highres_imu_message(
-            self._time_usec(ts), *(float(v) for v in a), *(float(v) for v in g), 0.0, 0.0, 0.0,
-            1013.25, 0.0, 0.0, 25.0, 0b111111111111, 0))
+            self._time_usec(ts), *(float(v) for v in a), *(float(v) for v in g), *(float(v) for v in m),
+            1013.25, 0.0, 0.0, 25.0, 0b111111111111 if np.any(m != 0.0) else 0b111000111111, 0))
 
     def _aiding(self, mid: int, i: int, ts: float) -> bytes | None:
         ml = self.ml
@@ -626,6 +632,16 @@ class VirtualFlightController:
                             dict(self.sources_seen))
 
 
+def _held_values(mag: np.ndarray | None, n: int) -> np.ndarray:
+    """The magnetometer an autopilot would send with each IMU sample: the last measured value (zeros, "no
+    magnetometer", before the first one or without any)."""
+    if mag is None:
+        return np.zeros((n, 3))
+    ok = np.all(np.isfinite(mag), axis=1)
+    last = np.maximum.accumulate(np.where(ok, np.arange(len(mag)), -1))
+    return np.where((last >= 0)[:, None], mag[np.maximum(last, 0)], 0.0)
+
+
 # ---------------------------------------------------------------------------------------- scoring
 def _err_stats(err_deg: np.ndarray) -> dict:
     if err_deg.size == 0:
@@ -668,6 +684,8 @@ def score(report: FlightReport, source: SampleSource, params=None, *, after_s: f
     lat = lat[np.isfinite(lat)]
     return {
         "gyrovert_mavlink": _err_stats(live),
+        "gyrovert_mavlink_heading_rmse_deg": metrics.rmse(np.degrees(metrics.heading_error_rad(
+            report.att_q[keep], q_ref))) if keep.any() else math.nan,
         "gyrovert_offline": _err_stats(off),
         "accel_only": _err_stats(acc),
         "attitude_received": int(len(report.att_q)),

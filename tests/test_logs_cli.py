@@ -45,7 +45,7 @@ def test_convert_then_replay_the_csv_gives_the_same_score(tmp_path):
     p = run("convert", HEXA, "-o", imu, "--reference-out", ref)
     assert "wrote 2055 samples" in p.stdout
     header = imu.read_text().splitlines()[0]
-    assert header == "t,gx,gy,gz,ax,ay,az,vn,ve,vd"
+    assert header == "t,gx,gy,gz,ax,ay,az,mx,my,mz,vn,ve,vd"  # the log's MAG, in gauss
     via_csv = json.loads(run("replay", imu, "--reference", ref, "--json").stdout)
     direct = json.loads(run("replay", HEXA, "--json").stdout)
     assert abs(via_csv["score"]["gyrovert"]["inclination_rmse_deg"]

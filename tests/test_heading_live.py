@@ -1,0 +1,43 @@
+"""The bridge's yaw follows the magnetometer: a shipped ArduPilot log played through the virtual flight
+controller (RAW_IMU with x/y/zmag in milligauss) to ``gyrovert bridge`` over UDP on 127.0.0.1."""
+
+from __future__ import annotations
+
+import math
+
+from bridge_harness import ROOT, BridgeProcess, run_vfc
+
+from mavlink_bridge import decode
+from mavlink_bridge.logs import read_log
+from mavlink_bridge.mav import mavlink
+
+HEXA = ROOT / "flight_logs" / "ardupilot" / "arducopter_hexa_gentle.bin"
+
+
+def test_bridge_yaw_follows_the_magnetometer_of_a_shipped_log(tmp_path):
+    """Scored against the log's own EKF heading (ATT.Yaw, true north): with the magnetometer and the log's
+    COMPASS_DEC the heading difference is a few degrees (3.6 measured); without it, the gyro's yaw starts at 0
+    and is off by the vehicle's heading (59 deg measured)."""
+    decl_deg = math.degrees(read_log(HEXA).params["COMPASS_DEC"])
+    with_mag = BridgeProcess(tmp_path, "--declination", f"{decl_deg:.3f}")
+    report = run_vfc(with_mag.port, tmp_path, "--log", str(HEXA), "--speedup", "40")
+    assert with_mag.stop() == 0
+    assert report["gyrovert_mavlink"]["samples"] > 1500
+    assert report["gyrovert_mavlink_heading_rmse_deg"] < 6.0
+    without = BridgeProcess(tmp_path, "--mag", "off")
+    report_off = run_vfc(without.port, tmp_path, "--log", str(HEXA), "--speedup", "40")
+    assert without.stop() == 0
+    assert report_off["gyrovert_mavlink_heading_rmse_deg"] > 30.0
+
+
+def test_imu_messages_decode_the_magnetometer_in_gauss():
+    p = decode.PROFILES["ardupilot"]
+    raw = mavlink.MAVLink_raw_imu_message(1000, 0, 0, -1000, 1, 2, 3, 200, -50, 400, 0, 0)
+    assert decode.decode_imu(raw, p).mag == (0.2, -0.05, 0.4)
+    no_mag = mavlink.MAVLink_raw_imu_message(1000, 0, 0, -1000, 1, 2, 3, 0, 0, 0, 0, 0)
+    assert decode.decode_imu(no_mag, p).mag is None
+    hr = mavlink.MAVLink_highres_imu_message(5, 0.0, 0.0, -9.8, 0.0, 0.0, 0.0, 0.21, 0.0, 0.43, 1013.0, 0.0, 0.0,
+                                             20.0, 0b000111111, 0)
+    assert decode.decode_imu(hr, decode.PROFILES["px4"]).mag is None  # mag bits not set: not updated
+    hr.fields_updated = 0b111111111
+    assert decode.decode_imu(hr, decode.PROFILES["px4"]).mag == (0.21, 0.0, 0.43)

@@ -71,11 +71,19 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tau", type=float, default=None, help="heading_tau_s (default: HeadingParams')")
     ap.add_argument("--trials", default="all", choices=["all", "tune", "check"])
+    ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="override a HeadingParams field (a number, or true/false), e.g. --set soft_gate=false")
     args = ap.parse_args(argv)
     if not DATA.exists():
         print(f"BROAD data not found at {DATA} (it lives in ../shared/data on the project's machines)")
         return 1
-    params = HeadingParams() if args.tau is None else HeadingParams(heading_tau_s=args.tau)
+    over = {} if args.tau is None else {"heading_tau_s": args.tau}
+    for item in args.set:
+        name, _, value = item.partition("=")
+        over[name] = {"true": True, "false": False}.get(value.lower(), None)
+        if over[name] is None:
+            over[name] = float(value)
+    params = HeadingParams(**over)
     halves = {"TUNE": TUNE, "CHECK": CHECK}
     if args.trials != "all":
         halves = {args.trials.upper(): halves[args.trials.upper()]}
@@ -95,7 +103,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {trial} done", file=sys.stderr)
 
     print(f"\n9-axis RMSE [deg] over the BROAD movement samples, heading_tau_s = {params.heading_tau_s:g} s "
-          "(same parameters on every trial)\n")
+          f"(same parameters on every trial{'; ' + ', '.join(args.set) if args.set else ''})\n")
     print("| half | trial | gyrovert heading | VQF 9D heading | ratio | gyrovert total | VQF 9D total | "
           "gyrovert disturbed [%] |")
     print("|---|---|---|---|---|---|---|---|")

@@ -127,6 +127,9 @@ _BOUNDS = {
     "reference_tau_s": (0.0, True, "time constant with which the reference norm and dip follow the field, s"),
     "min_horizontal_fraction": (0.0, False, "smallest horizontal share of the field used for heading"),
     "max_gap_s": (0.0, True, "longest step in s counted in the timers and the gain"),
+    "innovation_sigmas": (0.0, False, "clip of the heading innovation in multiples of its RMS (0: no clip)"),
+    "innovation_floor_rad": (0.0, True, "smallest clip of the heading innovation, rad"),
+    "innovation_tau_s": (0.0, True, "time constant of the learned innovation RMS, s"),
 }
 
 
@@ -180,6 +183,22 @@ class HeadingParams:
     than the IMU, its last value held): it is not used. Paired with the current attitude a held sample is off
     by the rotation since it was measured (BROAD: 29 % of the samples of trial 06 are held, at up to
     900 deg/s). Default True."""
+    innovation_sigmas: float = 3.0
+    """The heading innovation is clipped to this many times its learned RMS (0: not clipped). Default 3 (a
+    Gaussian innovation exceeds it 0.3 % of the time). Measured: a magnet passing across the horizontal field
+    (norm and dip nearly unchanged, so not detected) moved the simulated heading 0.39 deg instead of 0.98; on
+    BROAD the mean heading RMSE is 1.95 / 1.63 deg (TUNE / CHECK) with it, 1.95 / 1.59 without."""
+    innovation_floor_rad: float = math.radians(2.0)
+    """Smallest clip, rad: twice the heading noise of a 3 mG magnetometer on a 0.2 G horizontal field (0.9 deg).
+    Default 2 deg."""
+    innovation_tau_s: float = 100.0
+    """Time constant of the learned innovation RMS, s: long against a passing disturbance (a magnet passes in
+    seconds), so that it does not raise its own clip. Default 100 s."""
+    soft_gate: bool = False
+    """Below the disturbance thresholds, scale the gain by ``1 - d^2``, ``d`` the larger of the norm and dip
+    deviations as a fraction of their thresholds: a field that drifts towards a disturbance (a magnet
+    approaching) is trusted less before it is rejected. Default False: on BROAD it lowered the TUNE half's mean
+    heading RMSE (1.95 -> 1.85 deg) but raised the CHECK half's (1.63 -> 1.72 deg)."""
     calibration: MagCalibration = field(default_factory=MagCalibration)
     """Hard- and soft-iron correction applied to every sample before anything else."""
 
@@ -232,6 +251,8 @@ class HeadingState:
     mag_source: int = 0
     """The :class:`HeadingSource` of the last magnetometer sample: it holds until the next one, within
     ``max_gap_s``."""
+    innovation_var_rad2: float = 0.0
+    """Learned mean square of the (clipped) heading innovation, rad^2 (see ``innovation_sigmas``)."""
 
 
 class HeadingDiagnostics(NamedTuple):
@@ -257,7 +278,7 @@ class HeadingDiagnostics(NamedTuple):
 _ST = [f.name for f in fields(HeadingState)]
 _I = {name: i for i, name in enumerate(_ST)}
 (I_DELTA, I_T, I_N, I_RN, I_RD, I_CN, I_CD, I_CT, I_DIST, I_UT, I_RT, I_SKIP, I_MSKIP, I_Q, I_TM, I_MLAST,
- I_MSRC) = range(len(_ST))
+ I_MSRC, I_IV) = range(len(_ST))
 
 
 def _wrap(a: float) -> float:
@@ -309,10 +330,14 @@ def _track_field(s: list, p: HeadingParams, dt: float, norm: float, dip: float, 
         s[I_CN], s[I_CD] = norm, dip
 
 
-def _gain(s: list, p: HeadingParams, dt: float) -> float:
+def _gain(s: list, p: HeadingParams, dt: float, norm: float, dip: float) -> float:
     """The correction fraction: ``1 / n`` at start-up, ``T0 / (tau + T0)`` after; 0 while disturbed (reduced
-    past ``max_rejection_s``)."""
+    past ``max_rejection_s``). Below the thresholds, with ``soft_gate``, the gain falls with the square of the
+    deviation from the reference, so that a disturbance growing towards the threshold pulls the heading less."""
     k = max(dt / (p.heading_tau_s + dt), 1.0 / (s[I_N] + 1))
+    if p.soft_gate and s[I_RN] > 0.0 and not s[I_DIST]:
+        dev = max(abs(norm - s[I_RN]) / (p.norm_threshold * s[I_RN]), abs(dip - s[I_RD]) / p.dip_threshold_rad)
+        k *= max(1.0 - dev * dev, 0.0)
     if s[I_DIST]:
         if s[I_RT] <= p.max_rejection_s:
             s[I_RT] += dt
@@ -320,6 +345,21 @@ def _gain(s: list, p: HeadingParams, dt: float) -> float:
         return k / p.rejection_factor
     s[I_RT] = max(s[I_RT] - p.rejection_factor * dt, 0.0)
     return k
+
+
+def _clipped_innovation(s: list, p: HeadingParams, dt: float, err: float) -> float:
+    """The heading innovation clipped to ``innovation_sigmas`` times its learned RMS (at least
+    ``innovation_floor_rad``): a disturbance that turns the field without changing its norm or dip (a magnet
+    across the horizontal field) then pulls the heading by at most ``k * clip`` per sample, while a real
+    heading offset (after a long stretch on the gyro) is still corrected, at that bounded rate."""
+    if p.innovation_sigmas <= 0.0:
+        return err
+    n = s[I_N]
+    clip = max(p.innovation_sigmas * math.sqrt(s[I_IV]), p.innovation_floor_rad) if n > 0 else math.pi
+    used = min(max(err, -clip), clip)
+    k_var = max(dt / (p.innovation_tau_s + dt), 1.0 / (n + 1))
+    s[I_IV] += k_var * (used * used - s[I_IV])
+    return used
 
 
 def _vector(v) -> tuple[float, float, float] | None:
@@ -375,10 +415,11 @@ def _step(s: list, p: HeadingParams, t: float, q: tuple, gyro: tuple, mag: tuple
         s[I_MSRC] = fallback
         return out, _diag(s, fallback, 0.0, nan, norm, dip)
     err = _wrap(p.declination_rad - math.atan2(me, mn))
-    k = _gain(s, p, dt)
+    k = _gain(s, p, dt, norm, dip)
     if k > 0.0:
+        used = _clipped_innovation(s, p, dt, err)
         s[I_N] += 1
-        s[I_DELTA] = _wrap(s[I_DELTA] + k * err)
+        s[I_DELTA] = _wrap(s[I_DELTA] + k * used)
         out = _yawed(s[I_DELTA], qw, qx, qy, qz)
     s[I_Q] = out
     s[I_MSRC] = HeadingSource.MAGNETOMETER if k > 0.0 else fallback

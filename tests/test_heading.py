@@ -87,8 +87,8 @@ def test_a_passing_magnet_moves_the_heading_under_1_deg_where_an_ungated_stage_m
     tilt = estimate(t, gyro, accel).q
     clean = estimate_heading(t, tilt, gyro, mag).q
     gated = estimate_heading(t, tilt, gyro, mag_dist)
-    ungated = estimate_heading(t, tilt, gyro, mag_dist, HeadingParams(norm_threshold=100.0,
-                                                                      dip_threshold_rad=math.pi, heading_tau_s=2.0))
+    ungated = estimate_heading(t, tilt, gyro, mag_dist, HeadingParams(
+        norm_threshold=100.0, dip_threshold_rad=math.pi, heading_tau_s=2.0, innovation_sigmas=0.0))
     moved = _heading_err_deg(gated.q, clean)
     assert gated.disturbed.any() and np.max(moved) < 1.0
     assert np.max(_heading_err_deg(ungated.q, clean)) > 20.0
@@ -199,7 +199,7 @@ def test_bad_calibration_raises_value_error():
 
 def test_broad_attached_magnet_heading_beats_vqf_9d(shared_data):
     """BROAD trial 32 (a magnet attached 1 cm from the sensor): VQF 9D's heading RMSE is 7.65 deg here; ours,
-    measured at 1.98 deg, must stay below half of that. Trial 04 (undisturbed): VQF 0.73, ours 0.95."""
+    measured at 2.14 deg, must stay below half of that. Trial 04 (undisturbed): VQF 0.73, ours 0.96."""
     from mavlink_bridge.broad import load_broad_trial
 
     for name, limit in (("32_disturbed_attached_magnet_1cm", 3.8), ("04_undisturbed_slow_rotation_with_breaks_A", 1.2)):

@@ -24,7 +24,7 @@ from sim.bench import ESTIMATORS, run_bench  # noqa: E402
 from sim.scenarios import SCENARIOS  # noqa: E402
 
 LABELS = {"gyrovert": "gyrovert", "gyrovert_aided": "aided", "plain": "plain", "vqf": "VQF", "fusion": "Fusion",
-          "accel_only": "accel"}
+          "accel_only": "accel", "gyrovert_9d": "9-axis"}
 
 
 def cell(s: dict | None) -> str:
@@ -77,6 +77,15 @@ def main() -> int:
             if ratios:
                 print(f"{LABELS[base]:<8} / {LABELS[other]:<6} tilt RMSE ratio: median {ratios[len(ratios) // 2]:.2f}, "
                       f"best {ratios[0]:.2f}, worst {ratios[-1]:.2f} over {len(ratios)} runs")
+    print("\nheading error RMSE/max [deg] over the run, and over the manoeuvre window (aided: GNSS velocity alone, "
+          "heading aligned by the first window with a velocity change; 9-axis: with the magnetometer)")
+    for r in reports:
+        cells = []
+        for e in ("gyrovert_aided", "gyrovert_9d"):
+            sc = r["scores"].get(e)
+            cells.append("n/a" if sc is None else f"{sc['heading_rmse_run_deg']:.2f}/{sc['heading_max_run_deg']:.1f}  "
+                         f"man {sc['heading_rmse_manoeuvre_deg']:.2f}/{sc['heading_max_manoeuvre_deg']:.1f}")
+        print(f"{r['scenario']:<11}{r['aircraft']:<7} aided {cells[0]:<24} 9-axis {cells[1]}")
     for e, why in unavailable.items():
         print(f"{LABELS.get(e, e)}: n/a ({why})")
     print(f"{len(runs)} runs in {total:.1f} s wall")

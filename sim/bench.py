@@ -18,8 +18,9 @@ from .scoring import bias_floor_deg, score
 
 __all__ = ["BenchResult", "run_bench", "ESTIMATORS"]
 
-ESTIMATORS = ("gyrovert", "gyrovert_aided", "plain", "vqf", "fusion", "accel_only")
-"""Columns of the report, in order. ``gyrovert_aided`` runs once ``estimator.estimate`` takes aiding."""
+ESTIMATORS = ("gyrovert", "gyrovert_aided", "plain", "vqf", "fusion", "accel_only", "gyrovert_9d")
+"""Columns of the report, in order. ``gyrovert_aided`` runs once ``estimator.estimate`` takes aiding;
+``gyrovert_9d`` is the aided filter with the simulated magnetometer (:mod:`sim.mag_model`) and the heading stage."""
 
 
 @dataclass
@@ -62,7 +63,7 @@ def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "
               seed: int = 1, duration_s: float | None = None, params: FilterParams | None = None,
               estimators: tuple[str, ...] = ESTIMATORS, aiding_model: AidingModel | None = None,
               imu_overrides: dict | None = None,
-              progress: Callable[[float, float], None] | None = None) -> BenchResult:
+              progress: Callable[[float, float], None] | None = None, mag_model=None) -> BenchResult:
     """Fly, measure, estimate, score. Missing optional reference packages are recorded, not raised."""
     model = preset(imu_preset, **(imu_overrides or {}))  # bad presets fail before the flight
     flight = fly(get_scenario(scenario), aircraft, duration_s, rate_hz, progress=progress)
@@ -76,7 +77,9 @@ def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "
     t, gyro, accel = imu.t_s, imu.gyro_rad_s, imu.accel_m_s2
     for name in estimators:
         try:
-            if name in ("gyrovert", "gyrovert_aided"):
+            if name == "gyrovert_9d":
+                q = _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed + 2)
+            elif name in ("gyrovert", "gyrovert_aided"):
                 est = references.gyrovert_estimate(t, gyro, accel, params=params, airspeed_m_s=aiding.airspeed_m_s,
                                                    vel_ned_m_s=aiding.vel_ned_m_s, aided=name == "gyrovert_aided")
                 res.estimate = est  # the aided one, when it runs, comes last and wins
@@ -89,3 +92,20 @@ def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "
         res.quaternions[name] = q
         res.scores[name] = score(t, q, q_true, res.window_s)
     return res
+
+
+def _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed: int) -> np.ndarray:
+    """The aided filter and the heading stage on a magnetometer simulated from the truth (declination from
+    the model's own field: the heading is true heading)."""
+    import math
+
+    import estimator
+    from estimator.heading import HeadingParams
+
+    from .mag_model import MagnetometerModel, simulate_magnetometer
+
+    model = mag_model or MagnetometerModel()
+    mag = simulate_magnetometer(t, q_true, model, seed=seed)
+    decl = math.atan2(model.field_ned_gauss[1], model.field_ned_gauss[0])
+    return estimator.estimate(t, gyro, accel, params, airspeed_m_s=aiding.airspeed_m_s, vel_ned_m_s=aiding.vel_ned_m_s,
+                              mag=mag, heading_params=HeadingParams(declination_rad=decl)).q

@@ -62,5 +62,8 @@ def score(t_s: np.ndarray, q_est: np.ndarray, q_true: np.ndarray, window_s: tupl
             rms, mx = _stats(err, mask)
             out[f"{name}_rmse_{part}_deg"] = rms
             out[f"{name}_max_{part}_deg"] = mx
+    heading = np.degrees(metrics.heading_error_rad(q_est, q_true))
+    for part, mask in (("run", run), ("manoeuvre", man)):
+        out[f"heading_rmse_{part}_deg"], out[f"heading_max_{part}_deg"] = _stats(heading, mask)
     out["recovery_s"] = recovery_time_s(t, tilt, window_s[1])
     return out

@@ -206,3 +206,26 @@ def test_broad_attached_magnet_heading_beats_vqf_9d(shared_data):
         tr = load_broad_trial(shared_data(f"broad/{name}.mat"))
         est = estimate(tr.imu.t_s, tr.imu.gyro_rad_s, tr.imu.accel_m_s2, mag=tr.imu.mag_gauss)
         assert metrics.rmse(_heading_err_deg(est.q, tr.q_ref), tr.movement) < limit, name
+
+
+def test_world_magnetic_model_declination_and_the_cli_options(tmp_path):
+    """WMM2025 via pygeomag: Canberra about 12.7 deg east, near Tokyo about 7.9 deg west (NOAA's calculator
+    gives 12.6 E and 7.7 W for 2026); a parameter file gives the calibration."""
+    import argparse
+
+    pytest.importorskip("pygeomag", reason="pygeomag (the World Magnetic Model) is in the test extra")
+    from mavlink_bridge.heading_options import heading_params_for, wmm_declination_deg
+
+    assert wmm_declination_deg(-35.363, 149.165, 584.0) == pytest.approx(12.7, abs=0.3)
+    assert wmm_declination_deg(35.67, 140.08, 0.0) == pytest.approx(-7.9, abs=0.3)
+    pfile = tmp_path / "compass.param"
+    pfile.write_text("COMPASS_OFS_X 100\nCOMPASS_OFS_Y,-20\n# comment\nCOMPASS_OFS_Z\t5\nCOMPASS_DIA_X 1.1\n")
+    args = argparse.Namespace(mag="auto", declination_deg=None, mag_calibration=str(pfile), mag_tau_s=None)
+    hp, notes = heading_params_for(args, True, {}, (-35.363, 149.165, 584.0))
+    assert hp.declination_rad == pytest.approx(math.radians(12.7), abs=math.radians(0.3))
+    assert hp.calibration.offset == pytest.approx((-0.1, 0.02, -0.005)) and hp.calibration.matrix[0][0] == 1.1
+    assert any("World Magnetic Model" in n for n in notes)
+    off, _ = heading_params_for(argparse.Namespace(mag="auto"), False)
+    assert off is None
+    with pytest.raises(ValueError, match="--mag on, but the input has no magnetometer"):
+        heading_params_for(argparse.Namespace(mag="on"), False)

@@ -8,7 +8,7 @@ import numpy as np
 
 from .common import LogRead
 
-__all__ = ["apply_heading", "heading_summary"]
+__all__ = ["apply_heading", "heading_summary", "plot_heading"]
 
 
 def apply_heading(log: LogRead, est, heading_params):
@@ -53,3 +53,44 @@ def heading_summary(log: LogRead, est, notes: list[str], q_ref_at=None, q_ref=No
     if q_ref_at is not None and len(q_ref_at):
         out["heading_difference_rms_deg"] = metrics.rmse(np.degrees(metrics.heading_error_rad(q_ref_at, q_ref)))
     return out
+
+
+def plot_heading(r, path) -> None:
+    """heading.png: gyrovert's yaw next to the autopilot's, their difference, and where the field was disturbed."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from estimator import metrics
+    from estimator.quaternion import to_euler_array
+
+    e, log = r.estimate, r.log
+    t0 = log.imu.t_s[0] if len(log.imu) else 0.0
+    t = log.imu.t_s - t0
+    fig, ax = plt.subplots(2, 1, figsize=(12, 6), sharex=True, gridspec_kw={"height_ratios": [3, 2]})
+    ax[0].plot(t, np.degrees(e.yaw_rad), color="C0", lw=0.9, label="gyrovert")
+    ref = log.reference
+    if ref is not None and len(ref):
+        ax[0].plot(ref.t_s - t0, np.degrees(to_euler_array(ref.q)[2]), color="C1", lw=1.0,
+                   label=f"autopilot ({ref.source.split(':')[0]})")
+    ax[0].set_ylabel("yaw [deg]")
+    if r.t_ref_matched is not None and len(r.t_ref_matched) and ref is not None:
+        from .compare import interpolate_quaternions
+
+        q_at, ok = interpolate_quaternions(log.imu.t_s, e.q, ref.t_s, max_step_s=0.5)
+        ok &= np.all(np.isfinite(ref.q), axis=1)
+        d = np.degrees(metrics.wrap_angle_rad(to_euler_array(q_at[ok])[2] - to_euler_array(ref.q[ok])[2]))
+        ax[1].plot(ref.t_s[ok] - t0, d, color="k", lw=0.8, label="yaw difference")
+    h = getattr(e, "heading", None)
+    if h is not None:
+        ax[1].fill_between(t, 0, 1, where=h.disturbed, color="C3", alpha=0.25, step="mid",
+                           transform=ax[1].get_xaxis_transform(), label="magnetic field disturbed")
+    ax[1].set_ylabel("gyrovert - autopilot [deg]")
+    ax[1].set_xlabel("time since the first IMU sample [s]")
+    for a in ax:
+        a.grid(alpha=0.3)
+        a.legend(loc="upper right", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

@@ -255,6 +255,11 @@ def write_report(r: Replay, folder: str | Path) -> dict[str, Path]:
     paths["json"].write_text(json.dumps(r.summary, indent=2) + "\n")
     paths["markdown"].write_text(markdown_summary(r.summary))
     _plot(r, paths["png"])
+    if getattr(r.estimate, "heading", None) is not None:
+        from .heading_report import plot_heading
+
+        paths["heading_png"] = folder / "heading.png"
+        plot_heading(r, paths["heading_png"])
     return paths
 
 

@@ -63,7 +63,7 @@ def vqf_9d(d: dict) -> np.ndarray:
 def gyrovert_9d(tr, mag_frd: np.ndarray, params: HeadingParams) -> tuple[np.ndarray, np.ndarray]:
     imu = tr.imu
     tilt = estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2)
-    h = estimate_heading(imu.t_s, tilt.q, imu.gyro_rad_s, mag_frd, params)
+    h = estimate_heading(imu.t_s, tilt.q, tilt.rates_rad_s, mag_frd, params)
     return h.q, h.disturbed
 
 

@@ -125,7 +125,7 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
     if mag is not None:
         from .types import Status
 
-        heading = estimate_heading(t, q_out, gyro, mag, heading_params,
+        heading = estimate_heading(t, q_out, rates, mag, heading_params,
                                    gnss_heading=(status & Status.AIDED_VELOCITY) > 0)
         q_out = heading.q
     return Estimate(

@@ -36,6 +36,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .quaternion import rotation_vector_to_quat
+
 __all__ = ["HeadingDiagnostics", "HeadingEstimate", "HeadingFilter", "HeadingParams", "HeadingSource",
            "HeadingState", "MagCalibration", "estimate_heading"]
 
@@ -130,6 +132,7 @@ _BOUNDS = {
     "innovation_sigmas": (0.0, False, "clip of the heading innovation in multiples of its RMS (0: no clip)"),
     "innovation_floor_rad": (0.0, True, "smallest clip of the heading innovation, rad"),
     "innovation_tau_s": (0.0, True, "time constant of the learned innovation RMS, s"),
+    "max_heading_step_rad": (0.0, False, "heading step of the tilt filter absorbed, rad (0: none)"),
 }
 
 
@@ -194,6 +197,12 @@ class HeadingParams:
     innovation_tau_s: float = 100.0
     """Time constant of the learned innovation RMS, s: long against a passing disturbance (a magnet passes in
     seconds), so that it does not raise its own clip. Default 100 s."""
+    max_heading_step_rad: float = math.radians(0.5)
+    """A change of the tilt filter's heading beyond its gyro integration larger than this in one sample (rad) is
+    a step (its outright alignment from GNSS velocity): while the magnetometer holds the heading it is taken
+    out of the output. 0 passes every step through. Default 0.5 deg: the tilt filter's continuous heading
+    correction moves a few millidegrees per sample. Measured on the bench (takeoff, turbulence): the GNSS
+    alignment stepped the heading by 6-7 deg, which the magnetometer then took 25 s to pull back."""
     soft_gate: bool = False
     """Below the disturbance thresholds, scale the gain by ``1 - d^2``, ``d`` the larger of the norm and dip
     deviations as a fraction of their thresholds: a field that drifts towards a disturbance (a magnet
@@ -253,6 +262,10 @@ class HeadingState:
     ``max_gap_s``."""
     innovation_var_rad2: float = 0.0
     """Learned mean square of the (clipped) heading innovation, rad^2 (see ``innovation_sigmas``)."""
+    q_tilt_last: tuple[float, float, float, float] | None = None
+    """The previous sample's input (tilt filter) quaternion, to see the tilt filter's own heading steps."""
+    steps_absorbed: int = 0
+    """Heading steps of the tilt filter (its GNSS alignment) absorbed while the magnetometer held the heading."""
 
 
 class HeadingDiagnostics(NamedTuple):
@@ -278,7 +291,7 @@ class HeadingDiagnostics(NamedTuple):
 _ST = [f.name for f in fields(HeadingState)]
 _I = {name: i for i, name in enumerate(_ST)}
 (I_DELTA, I_T, I_N, I_RN, I_RD, I_CN, I_CD, I_CT, I_DIST, I_UT, I_RT, I_SKIP, I_MSKIP, I_Q, I_TM, I_MLAST,
- I_MSRC, I_IV) = range(len(_ST))
+ I_MSRC, I_IV, I_QT, I_NSTEP) = range(len(_ST))
 
 
 def _wrap(a: float) -> float:
@@ -347,6 +360,28 @@ def _gain(s: list, p: HeadingParams, dt: float, norm: float, dip: float) -> floa
     return k
 
 
+def _absorb_heading_step(s: list, p: HeadingParams, q: tuple, rates: tuple, dt: float) -> None:
+    """While the magnetometer holds the heading, a step in the tilt filter's own heading (its outright alignment
+    from GNSS velocity, a re-initialisation) is taken out of the output: ``c = q * inv(q_last exp(w dt / 2))``
+    is what the tilt filter changed beyond the gyro in this step, and its part about the vertical,
+    ``2 atan2(c_z, c_w)``, is subtracted from ``delta`` when larger than ``max_heading_step_rad``. Smaller,
+    continuous corrections pass (the magnetometer pulls them back with its own time constant)."""
+    if s[I_MSRC] != HeadingSource.MAGNETOMETER or s[I_DIST] or s[I_N] == 0:
+        return
+    aw, ax, ay, az = s[I_QT]
+    rw, rx, ry, rz = rotation_vector_to_quat(rates[0] * dt, rates[1] * dt, rates[2] * dt)  # exp(w dt / 2)
+    pw, px, py, pz = (aw * rw - ax * rx - ay * ry - az * rz, aw * rx + ax * rw + ay * rz - az * ry,
+                      aw * ry - ax * rz + ay * rw + az * rx, aw * rz + ax * ry - ay * rx + az * rw)
+    qw, qx, qy, qz = q
+    # c = q * conj(p): only its w and z are needed
+    cw = qw * pw + qx * px + qy * py + qz * pz
+    cz = -qw * pz - qx * py + qy * px + qz * pw
+    step = _wrap(2.0 * math.atan2(cz, cw))
+    if abs(step) > p.max_heading_step_rad:
+        s[I_DELTA] = _wrap(s[I_DELTA] - step)
+        s[I_NSTEP] += 1
+
+
 def _clipped_innovation(s: list, p: HeadingParams, dt: float, err: float) -> float:
     """The heading innovation clipped to ``innovation_sigmas`` times its learned RMS (at least
     ``innovation_floor_rad``): a disturbance that turns the field without changing its norm or dip (a magnet
@@ -388,6 +423,10 @@ def _step(s: list, p: HeadingParams, t: float, q: tuple, gyro: tuple, mag: tuple
             dt == 0.0 and s[I_T] == t):
         s[I_SKIP] += 1
         return s[I_Q], _diag(s, HeadingSource.GYRO, 0.0, nan, nan, nan)
+    g = _vector(gyro)
+    if s[I_QT] is not None and g is not None and p.max_heading_step_rad > 0.0:
+        _absorb_heading_step(s, p, (qw, qx, qy, qz), g, dt)
+    s[I_QT] = (qw, qx, qy, qz)
     s[I_T] = t
     out = _yawed(s[I_DELTA], qw, qx, qy, qz)
     fallback = HeadingSource.GNSS if gnss else HeadingSource.GYRO
@@ -407,7 +446,6 @@ def _step(s: list, p: HeadingParams, t: float, q: tuple, gyro: tuple, mag: tuple
     mn, me, md = _rotate(*out, *m)
     horizontal = math.hypot(mn, me)
     dip = math.atan2(md, horizontal)
-    g = _vector(gyro)
     _track_field(s, p, dt, norm, dip, math.sqrt(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]) if g is not None else 0.0)
     if horizontal < p.min_horizontal_fraction * norm:
         s[I_MSKIP] += 1
@@ -431,12 +469,13 @@ def _diag(s: list, source: HeadingSource, k: float, err: float, norm: float, dip
 
 
 class HeadingFilter:
-    """The heading stage, one sample at a time: ``update(t_s, q_tilt, gyro_rad_s, mag)`` -> (q, diagnostics).
+    """The heading stage, one sample at a time: ``update(t_s, q_tilt, rates_rad_s, mag)`` -> (q, diagnostics).
 
-    ``q_tilt``: the tilt filter's quaternion body FRD -> NED for this sample; ``gyro_rad_s``: the body rates
-    (for the new-field rule); ``mag``: the magnetometer, body FRD, any unit, or None / NaN when not measured
-    at this sample; ``gnss_heading``: the tilt filter fuses GNSS velocity at this sample (its heading is
-    observable without the magnetometer). Bad input is skipped and counted, never raised.
+    ``q_tilt``: the tilt filter's quaternion body FRD -> NED for this sample; ``rates_rad_s``: the body rates
+    less the tilt filter's gyro bias (``Attitude.rates_rad_s``: for the new-field rule, and to tell the tilt
+    filter's own heading steps from its gyro integration); ``mag``: the magnetometer, body FRD, any unit, or
+    None / NaN when not measured at this sample; ``gnss_heading``: the tilt filter fuses GNSS velocity at this
+    sample (its heading is observable without the magnetometer). Bad input is skipped and counted, never raised.
     """
 
     def __init__(self, params: HeadingParams | None = None, state: HeadingState | None = None) -> None:
@@ -450,6 +489,8 @@ class HeadingFilter:
         v = list(self._s)
         v[I_DIST] = bool(v[I_DIST])
         v[I_N], v[I_SKIP], v[I_MSKIP], v[I_MSRC] = int(v[I_N]), int(v[I_SKIP]), int(v[I_MSKIP]), int(v[I_MSRC])
+        v[I_NSTEP] = int(v[I_NSTEP])
+        v[I_QT] = None if v[I_QT] is None else tuple(v[I_QT])
         v[I_Q], v[I_MLAST] = tuple(v[I_Q]), tuple(v[I_MLAST])
         return HeadingState(*v)
 
@@ -459,13 +500,14 @@ class HeadingFilter:
             raise ValueError(f"state must be a HeadingState, got {type(state).__name__}")
         self._s = [getattr(state, n) for n in _ST]
         self._s[I_Q], self._s[I_MLAST] = tuple(self._s[I_Q]), tuple(self._s[I_MLAST])
+        self._s[I_QT] = None if self._s[I_QT] is None else tuple(self._s[I_QT])
 
     def reset(self) -> None:
         self.state = HeadingState()
 
-    def update(self, t_s: float, q_tilt, gyro_rad_s, mag, gnss_heading: bool = False
+    def update(self, t_s: float, q_tilt, rates_rad_s, mag, gnss_heading: bool = False
                ) -> tuple[tuple[float, float, float, float], HeadingDiagnostics]:
-        return _step(self._s, self.params, t_s, q_tilt, gyro_rad_s, mag, bool(gnss_heading))
+        return _step(self._s, self.params, t_s, q_tilt, rates_rad_s, mag, bool(gnss_heading))
 
 
 @dataclass(frozen=True)
@@ -485,17 +527,17 @@ class HeadingEstimate:
     final_state: HeadingState
 
 
-def estimate_heading(t_s, q_tilt, gyro_rad_s, mag, params: HeadingParams | None = None, *, gnss_heading=None,
+def estimate_heading(t_s, q_tilt, rates_rad_s, mag, params: HeadingParams | None = None, *, gnss_heading=None,
                      initial_state: HeadingState | None = None) -> HeadingEstimate:
     """The heading stage over a whole record: the same loop as :meth:`HeadingFilter.update`, so the same
-    numbers. ``t_s`` (N,), ``q_tilt`` (N, 4), ``gyro_rad_s`` (N, 3), ``mag`` (N, 3) or None (rows of NaN where
-    not measured), ``gnss_heading`` (N,) bool or None."""
+    numbers. ``t_s`` (N,), ``q_tilt`` (N, 4), ``rates_rad_s`` (N, 3) (``Estimate.rates_rad_s``), ``mag``
+    (N, 3) or None (rows of NaN where not measured), ``gnss_heading`` (N,) bool or None."""
     t = np.asarray(t_s, float).reshape(-1)
     n = len(t)
     q = np.asarray(q_tilt, float)
-    gyro = np.asarray(gyro_rad_s, float)
+    gyro = np.asarray(rates_rad_s, float)
     m = np.full((n, 3), np.nan) if mag is None else np.asarray(mag, float)
-    for name, a, w in (("q_tilt", q, 4), ("gyro_rad_s", gyro, 3), ("mag", m, 3)):
+    for name, a, w in (("q_tilt", q, 4), ("rates_rad_s", gyro, 3), ("mag", m, 3)):
         if a.shape != (n, w):
             raise ValueError(f"{name} must have shape {(n, w)}, got {a.shape}")
     gnss = np.zeros(n, bool) if gnss_heading is None else np.asarray(gnss_heading, bool).reshape(-1)

@@ -60,7 +60,7 @@ class NineAxisFilter:
                vel_ned_m_s=None) -> Attitude:
         att = self.tilt.update(t_s, gyro_rad_s, accel_m_s2, airspeed_m_s=airspeed_m_s, vel_ned_m_s=vel_ned_m_s)
         gnss = bool(att[R_STATUS] & Status.AIDED_VELOCITY)
-        q, self.heading = self.heading_filter.update(att.t_s, att.q, gyro_rad_s, mag, gnss)
+        q, self.heading = self.heading_filter.update(t_s, att.q, att.rates_rad_s, mag, gnss)
         return with_heading(att, q)
 
     def update_sample(self, sample: ImuSample) -> Attitude:

@@ -56,7 +56,7 @@ class BridgeHeading:
         if self.filter is None:
             return att
         st = att.diagnostics.status
-        q, self.last = self.filter.update(att.t_s, att.q, gyro, mag, bool(st & Status.AIDED_VELOCITY))
+        q, self.last = self.filter.update(att.t_s, att.q, att.rates_rad_s, mag, bool(st & Status.AIDED_VELOCITY))
         if mag is not None:
             self._mag_seen = True
             counts["mag_samples"] += 1

@@ -229,3 +229,19 @@ def test_world_magnetic_model_declination_and_the_cli_options(tmp_path):
     assert off is None
     with pytest.raises(ValueError, match="--mag on, but the input has no magnetometer"):
         heading_params_for(argparse.Namespace(mag="on"), False)
+
+
+def test_a_heading_step_of_the_tilt_filter_is_absorbed_while_the_magnetometer_holds():
+    """The tilt filter's outright heading alignment from GNSS velocity steps its yaw (6-7 deg on the bench's
+    takeoff): with a good magnetometer the output does not jump; with the rule off it does."""
+    t, gyro, accel, q_true = _motion(seed=5)
+    tilt = estimate(t, gyro, accel)
+    k = np.searchsorted(t, 40.0)
+    q_step = tilt.q.copy()
+    q_step[k:] = quaternion.multiply_array(np.array(quaternion.from_euler(0.0, 0.0, math.radians(7.0))), q_step[k:])
+    mag = _field_body(q_true)
+    ref = estimate_heading(t, tilt.q, tilt.rates_rad_s, mag)
+    kept = estimate_heading(t, q_step, tilt.rates_rad_s, mag)
+    passed = estimate_heading(t, q_step, tilt.rates_rad_s, mag, HeadingParams(max_heading_step_rad=0.0))
+    assert np.max(_heading_err_deg(kept.q, ref.q)) < 0.05 and kept.final_state.steps_absorbed == 1
+    assert _heading_err_deg(passed.q[k:k + 1], ref.q[k:k + 1])[0] > 6.5

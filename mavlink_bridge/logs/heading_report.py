@@ -19,7 +19,7 @@ def apply_heading(log: LogRead, est, heading_params):
     from estimator import Status
     from estimator.heading import estimate_heading
 
-    h = estimate_heading(est.t_s, est.q, log.imu.gyro_rad_s, log.imu.mag_gauss, heading_params,
+    h = estimate_heading(est.t_s, est.q, est.rates_rad_s, log.imu.mag_gauss, heading_params,
                          gnss_heading=(est.status & Status.AIDED_VELOCITY) > 0)
     return replace(est, q=h.q, heading=h)
 

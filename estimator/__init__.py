@@ -10,6 +10,8 @@ from ._compiled import backend
 from .batch import Estimate, estimate, estimate_offline
 from .complementary import ComplementaryFilter
 from .constants import STANDARD_GRAVITY_M_S2
+from .heading import HeadingFilter, HeadingParams, HeadingSource, MagCalibration, estimate_heading
+from .nine_axis import NineAxisFilter
 from .params import DEFAULT_TAU_S, FilterParams
 from .reference import PerAxisComplementaryFilter
 from .tilt import accel_tilt, accel_tilt_array, accel_tilt_sigma_rad
@@ -23,6 +25,11 @@ __all__ = [
     "Estimate",
     "FilterParams",
     "FilterState",
+    "HeadingFilter",
+    "HeadingParams",
+    "HeadingSource",
+    "MagCalibration",
+    "NineAxisFilter",
     "ImuSample",
     "PerAxisComplementaryFilter",
     "STANDARD_GRAVITY_M_S2",
@@ -32,6 +39,7 @@ __all__ = [
     "accel_tilt_array",
     "accel_tilt_sigma_rad",
     "estimate",
+    "estimate_heading",
     "estimate_offline",
     "metrics",
     "quaternion",

@@ -37,16 +37,23 @@ class BridgeHeading:
 
     def on_position(self, msg, log: logging.Logger) -> None:
         """The first GNSS fix sets the declination from the World Magnetic Model (once)."""
-        if not self.wmm_pending or self.filter is None or (int(msg.lat) == 0 and int(msg.lon) == 0):
+        lat, lon, alt = int(msg.lat) * 1e-7, int(msg.lon) * 1e-7, int(msg.alt) * 1e-3
+        if not self.wmm_pending or self.filter is None or (lat == 0 and lon == 0):
             return
+        if not (abs(lat) <= 90.0 and abs(lon) <= 180.0 and -1000.0 < alt < 100000.0):
+            return  # not a position (a corrupt or unset message): wait for a real fix
         self.wmm_pending = False
         from .heading_options import wmm_declination_deg
 
         try:
-            d = wmm_declination_deg(int(msg.lat) * 1e-7, int(msg.lon) * 1e-7, int(msg.alt) * 1e-3)
+            d = wmm_declination_deg(lat, lon, alt)
         except ImportError:
             event(log, logging.WARNING, "declination", detail="pygeomag is not installed: heading stays magnetic "
                   "(pip install 'gyrovert[mag]', or give --declination DEG)")
+            return
+        except (ValueError, ArithmeticError) as exc:
+            event(log, logging.WARNING, "declination", detail=f"World Magnetic Model failed ({exc}): heading stays "
+                  "magnetic")
             return
         self.filter.params = replace(self.filter.params, declination_rad=math.radians(d))
         event(log, logging.INFO, "declination", detail="World Magnetic Model at the first GNSS fix",

@@ -38,6 +38,8 @@ class BenchResult:
     scores: dict[str, dict] = field(default_factory=dict)
     unavailable: dict[str, str] = field(default_factory=dict)
     bias_floor_deg: float = float("nan")
+    mag_gauss: np.ndarray | None = None
+    """(M, 3) the simulated magnetometer at the estimator's samples (NaN between its outputs), when it ran."""
 
     @property
     def window_s(self) -> tuple[float, float]:
@@ -78,7 +80,7 @@ def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "
     for name in estimators:
         try:
             if name == "gyrovert_9d":
-                q = _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed + 2)
+                q, res.mag_gauss = _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed + 2)
             elif name in ("gyrovert", "gyrovert_aided"):
                 est = references.gyrovert_estimate(t, gyro, accel, params=params, airspeed_m_s=aiding.airspeed_m_s,
                                                    vel_ned_m_s=aiding.vel_ned_m_s, aided=name == "gyrovert_aided")
@@ -94,7 +96,7 @@ def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "
     return res
 
 
-def _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed: int) -> np.ndarray:
+def _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The aided filter and the heading stage on a magnetometer simulated from the truth (declination from
     the model's own field: the heading is true heading)."""
     import math
@@ -108,4 +110,4 @@ def _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed: int) -> 
     mag = simulate_magnetometer(t, q_true, model, seed=seed)
     decl = math.atan2(model.field_ned_gauss[1], model.field_ned_gauss[0])
     return estimator.estimate(t, gyro, accel, params, airspeed_m_s=aiding.airspeed_m_s, vel_ned_m_s=aiding.vel_ned_m_s,
-                              mag=mag, heading_params=HeadingParams(declination_rad=decl)).q
+                              mag=mag, heading_params=HeadingParams(declination_rad=decl)).q, mag

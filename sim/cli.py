@@ -44,6 +44,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="instead of a scenario, re-stream a recorded log (.bin, .tlog, .ulg or the CSV contract) "
                         "with --mavlink, scored against the log's own attitude estimate")
     p.add_argument("--log-imu", type=int, default=0, metavar="N", help="with --from-log: the IMU instance")
+    p.add_argument("--mag", choices=("auto", "on", "off"), default="auto",
+                   help="simulate the magnetometer (sim/mag_model.py) and run the 9-axis column gyrovert_9d; with "
+                        "--mavlink it is sent in the IMU messages (auto = on; off: none)")
     add_filter_arguments(p)
 
 
@@ -126,9 +129,12 @@ def run(args: argparse.Namespace) -> int:
 
     bar = ProgressBar(f"gyrovert sim {args.scenario}", unit=" s simulated")
     try:
+        from .bench import ESTIMATORS
+
+        estimators = tuple(e for e in ESTIMATORS if e != "gyrovert_9d" or args.mag != "off")
         result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu, rate_hz=args.rate,
                            seed=args.seed, duration_s=args.duration, params=params, imu_overrides=overrides,
-                           progress=bar)
+                           progress=bar, estimators=estimators)
     except (ValueError, TrimError) as exc:
         bar.finish()
         print(f"gyrovert sim: {exc}", file=sys.stderr)

@@ -122,7 +122,8 @@ def source_from_bench(result) -> SampleSource:
     estimator, their truth, and the airspeed / GPS velocity at the samples that carry one."""
     imu, aiding = result.imu, result.aiding
     return SampleSource(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, result.q_true, aiding.airspeed_m_s,
-                        aiding.vel_ned_m_s, name=f"{result.flight.scenario} ({result.flight.aircraft}, JSBSim)")
+                        aiding.vel_ned_m_s, name=f"{result.flight.scenario} ({result.flight.aircraft}, JSBSim)",
+                        mag_gauss=getattr(result, "mag_gauss", None))
 
 
 def _smooth_schedule(t: np.ndarray, knots: list[tuple[float, float]]) -> np.ndarray:

@@ -402,7 +402,8 @@ def _vector(v) -> tuple[float, float, float] | None:
     if v is None:
         return None
     try:
-        x, y, z = (float(a) for a in v)
+        x, y, z = v
+        x, y, z = float(x), float(y), float(z)
     except (TypeError, ValueError):
         return None
     return (x, y, z) if math.isfinite(x + y + z) else None
@@ -412,8 +413,8 @@ def _step(s: list, p: HeadingParams, t: float, q: tuple, gyro: tuple, mag: tuple
           ) -> tuple[tuple[float, float, float, float], HeadingDiagnostics]:
     nan = math.nan
     try:
-        qw, qx, qy, qz = (float(v) for v in q)
-        t = float(t)
+        qw, qx, qy, qz = q
+        qw, qx, qy, qz, t = float(qw), float(qx), float(qy), float(qz), float(t)
     except (TypeError, ValueError):
         qw = qx = qy = qz = t = nan
     if t - s[I_T] < -p.max_gap_s:  # the clock was reset (a reboot): start its count again, keep the heading

@@ -277,6 +277,11 @@ class Bridge:
         self.airspeed_new = self.vel_ned_new = None
         att = self.filter.update_sample(ImuSample(t_s, gyro, accel, airspeed_m_s=airspeed, vel_ned_m_s=vel))
         att = self.heading.update(att, gyro, r.mag, c)
+        if self.heading.missing_warning:
+            self.heading.missing_warning = False
+            c["mag_missing"] += 1
+            event(self.log, logging.WARNING, "mag_missing", detail="--mag on, but the IMU messages carry no "
+                  "magnetometer: the yaw is the gyro's (and GNSS velocity's, when sent)")
         st = att.diagnostics.status
         if st & Status.RESET:
             c["estimator_resets"] += 1

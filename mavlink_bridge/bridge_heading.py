@@ -34,6 +34,8 @@ class BridgeHeading:
         self._first_t: float | None = None
         self._mag_seen = False
         self._warned = False
+        self.missing_warning = False
+        """``--mag on`` and no magnetometer in the first 5 s of samples (the bridge counts it once)."""
 
     def on_position(self, msg, log: logging.Logger) -> None:
         """The first GNSS fix sets the declination from the World Magnetic Model (once)."""
@@ -62,6 +64,9 @@ class BridgeHeading:
     def update(self, att: Attitude, gyro, mag, counts: Counter) -> Attitude:
         if self.filter is None:
             return att
+        if mag is None and not self._mag_seen:  # no magnetometer yet: the heading is the tilt filter's, at no cost
+            self._no_mag(att)
+            return att
         st = att.diagnostics.status
         q, self.last = self.filter.update(att.t_s, att.q, att.rates_rad_s, mag, bool(st & Status.AIDED_VELOCITY))
         if mag is not None:
@@ -69,12 +74,15 @@ class BridgeHeading:
             counts["mag_samples"] += 1
             if self.last.disturbed:
                 counts["mag_disturbed_samples"] += 1
-        elif self.mode == "on" and not self._mag_seen and not self._warned:
+        return with_heading(att, q)
+
+    def _no_mag(self, att: Attitude) -> None:
+        """With ``--mag on``, count once that no magnetometer came within the first seconds."""
+        if self.mode == "on" and not self._warned:
             self._first_t = att.t_s if self._first_t is None else self._first_t
             if att.t_s - self._first_t > _NO_MAG_WARN_S:
                 self._warned = True
-                counts["mag_missing_warning"] += 1
-        return with_heading(att, q)
+                self.missing_warning = True
 
     def diagnostic_values(self) -> dict[str, float]:
         if self.last is None:

@@ -87,6 +87,9 @@ def score_against_reference(t_s, q_est, accel_m_s2, t_ref, q_ref, scored) -> dic
         err = np.degrees(metrics.inclination_error_rad(q[mask], q_ref[mask]))
         out[name] = {"inclination_rmse_deg": metrics.rmse(err),
                      "inclination_max_deg": float(err.max()) if err.size else float("nan")}
+    # heading too (meaningful with the magnetometer; without, the gyro's yaw starts at 0)
+    out["gyrovert"]["heading_rmse_deg"] = metrics.rmse(np.degrees(metrics.heading_error_rad(q_at[mask],
+                                                                                           q_ref[mask])))
     return out
 
 
@@ -320,4 +323,6 @@ def _run_csv(args: argparse.Namespace) -> int:
         print(f"    {'estimator':<22}{'RMSE [deg]':>12}{'max [deg]':>12}")
         for name, label in (("gyrovert", "gyrovert"), ("accel_only", "accelerometer only")):
             print(f"    {label:<22}{sc[name]['inclination_rmse_deg']:>12.2f}{sc[name]['inclination_max_deg']:>12.2f}")
+        if est.heading is not None:
+            print(f"  heading error against it (magnetometer): RMSE {sc['gyrovert']['heading_rmse_deg']:.2f} deg")
     return 0

@@ -41,3 +41,29 @@ def test_imu_messages_decode_the_magnetometer_in_gauss():
     assert decode.decode_imu(hr, decode.PROFILES["px4"]).mag is None  # mag bits not set: not updated
     hr.fields_updated = 0b111111111
     assert decode.decode_imu(hr, decode.PROFILES["px4"]).mag == (0.21, 0.0, 0.43)
+
+
+def test_replay_of_a_broad_csv_uses_its_magnetometer(tmp_path, shared_data):
+    """The CSV contract's mx,my,mz through ``gyrovert replay``: BROAD 32 (attached magnet) gives the same
+    heading RMSE as the benchmark (2.14 deg measured; VQF 9D 7.65); with --mag off the heading is the gyro's."""
+    import json
+    import subprocess
+
+    from bridge_harness import ENV, gyrovert
+
+    from mavlink_bridge.broad import load_broad_trial, write_trial_csv
+
+    imu, ref = write_trial_csv(load_broad_trial(shared_data("broad/32_disturbed_attached_magnet_1cm.mat")),
+                               tmp_path / "b32")
+    assert open(imu, "rb").read(2) == b"\x1f\x8b"
+
+    def replay(*extra):
+        p = subprocess.run(gyrovert("replay", str(imu), "--reference", str(ref), "--json", *extra),
+                           capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=300)
+        assert p.returncode == 0, p.stderr
+        return json.loads(p.stdout)
+
+    on = replay()
+    assert on["heading_source"] == "magnetometer" and on["score"]["gyrovert"]["heading_rmse_deg"] < 3.0
+    off = replay("--mag", "off")
+    assert off["score"]["gyrovert"]["heading_rmse_deg"] > 10.0

@@ -51,7 +51,8 @@ class HeadingSource(IntEnum):
     """Gyro only: no magnetometer, or the field is disturbed and no GNSS velocity aids; the heading drifts
     with the gyro's vertical bias (typically 0.1 to 1 deg/min for a MEMS gyro with its bias learnt)."""
     MAGNETOMETER = 1
-    """The magnetometer corrected the heading at this sample."""
+    """The magnetometer corrected the heading at this sample, or at one less than ``max_gap_s`` before (a
+    magnetometer slower than the IMU). A value repeated unchanged for longer is a held or stuck sensor: not."""
     GNSS = 2
     """The magnetometer is absent or disturbed and the tilt filter fuses GNSS velocity, which aligns and
     corrects the heading from the course over ground and the horizontal acceleration."""

@@ -1,5 +1,5 @@
 """The bridge's magnetometer heading: the heading stage after the tilt filter, its declination, and the
-NAMED_VALUE_FLOAT values it adds (``mag_dist`` 1 while the field is disturbed, ``hdg_src`` 0 gyro /
+NAMED_VALUE_FLOAT values it adds (``gv_magdist`` 1 while the field is disturbed, ``gv_hdgsrc`` 0 gyro /
 1 magnetometer / 2 GNSS)."""
 
 from __future__ import annotations
@@ -87,4 +87,4 @@ class BridgeHeading:
     def diagnostic_values(self) -> dict[str, float]:
         if self.last is None:
             return {}
-        return {"mag_dist": 1.0 if self.last.disturbed else 0.0, "hdg_src": float(int(self.last.source))}
+        return {"gv_magdist": 1.0 if self.last.disturbed else 0.0, "gv_hdgsrc": float(int(self.last.source))}

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from bridge_harness import ROOT, BridgeProcess, run_vfc
 
 from mavlink_bridge import decode
@@ -67,3 +68,26 @@ def test_replay_of_a_broad_csv_uses_its_magnetometer(tmp_path, shared_data):
     assert on["heading_source"] == "magnetometer" and on["score"]["gyrovert"]["heading_rmse_deg"] < 3.0
     off = replay("--mag", "off")
     assert off["score"]["gyrovert"]["heading_rmse_deg"] > 10.0
+
+
+def test_bridge_heading_named_values_and_modes():
+    from collections import Counter
+
+    from estimator import ComplementaryFilter
+    from mavlink_bridge.bridge_heading import BridgeHeading
+
+    f = ComplementaryFilter()
+    on, off, counts = BridgeHeading("on", "3.5", 0.5), BridgeHeading("off", "wmm", 0.5), Counter()
+    rng = np.random.default_rng(0)
+    for i in range(1000):  # 5 s at 200 Hz with a field pointing 3.5 deg east of north: true heading 0
+        att = f.update(i * 0.005, (0.0, 0.0, 0.0), (0.0, 0.0, -9.81))
+        noise = rng.normal(0.0, 1e-4, 3)  # a real sensor never repeats a sample exactly for long
+        out = on.update(att, (0.0, 0.0, 0.0), (0.2 * math.cos(math.radians(3.5)) + noise[0],
+                                               0.2 * math.sin(math.radians(3.5)) + noise[1], 0.4 + noise[2]), counts)
+        assert off.update(att, (0.0, 0.0, 0.0), (0.2, 0.0, 0.4), counts) is att
+    assert abs(math.degrees(out.yaw_rad)) < 0.1 and counts["mag_samples"] == 1000
+    assert on.diagnostic_values() == {"gv_magdist": 0.0, "gv_hdgsrc": 1.0} and off.diagnostic_values() == {}
+    with_none = BridgeHeading("on", "0", 0.5)
+    for i in range(1200):
+        with_none.update(f.update(5.0 + i * 0.005, (0.0, 0.0, 0.0), (0.0, 0.0, -9.81)), (0.0, 0.0, 0.0), None, counts)
+    assert with_none.missing_warning

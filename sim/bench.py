@@ -18,9 +18,10 @@ from .scoring import bias_floor_deg, score
 
 __all__ = ["BenchResult", "run_bench", "ESTIMATORS"]
 
-ESTIMATORS = ("gyrovert", "gyrovert_aided", "plain", "vqf", "fusion", "accel_only")
+ESTIMATORS = ("gyrovert", "gyrovert_aided", "plain", "vqf", "fusion", "accel_only", "gyrovert_9d")
 """Columns of the report, in order: gyrovert unaided and aided by the bench's airspeed and GPS velocity,
-the plain filter, the references, and accelerometer-only tilt."""
+the plain filter, the references, accelerometer-only tilt, and
+``gyrovert_9d`` is the aided filter with the simulated magnetometer (:mod:`sim.mag_model`) and the heading stage."""
 
 
 @dataclass
@@ -38,6 +39,8 @@ class BenchResult:
     scores: dict[str, dict] = field(default_factory=dict)
     unavailable: dict[str, str] = field(default_factory=dict)
     bias_floor_deg: float = float("nan")
+    mag_gauss: np.ndarray | None = None
+    """(M, 3) the simulated magnetometer at the estimator's samples (NaN between its outputs), when it ran."""
 
     @property
     def window_s(self) -> tuple[float, float]:
@@ -63,7 +66,7 @@ def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "
               seed: int = 1, duration_s: float | None = None, params: FilterParams | None = None,
               estimators: tuple[str, ...] = ESTIMATORS, aiding_model: AidingModel | None = None,
               imu_overrides: dict | None = None,
-              progress: Callable[[float, float], None] | None = None) -> BenchResult:
+              progress: Callable[[float, float], None] | None = None, mag_model=None) -> BenchResult:
     """Fly, measure, estimate, score. Missing optional reference packages are recorded, not raised."""
     model = preset(imu_preset, **(imu_overrides or {}))  # bad presets fail before the flight
     flight = fly(get_scenario(scenario), aircraft, duration_s, rate_hz, progress=progress)
@@ -77,7 +80,9 @@ def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "
     t, gyro, accel = imu.t_s, imu.gyro_rad_s, imu.accel_m_s2
     for name in estimators:
         try:
-            if name in ("gyrovert", "gyrovert_aided"):
+            if name == "gyrovert_9d":
+                q, res.mag_gauss = _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed + 2)
+            elif name in ("gyrovert", "gyrovert_aided"):
                 est = references.gyrovert_estimate(t, gyro, accel, params=params, airspeed_m_s=aiding.airspeed_m_s,
                                                    vel_ned_m_s=aiding.vel_ned_m_s, aided=name == "gyrovert_aided")
                 res.estimate = est  # the aided one, when it runs, comes last and wins
@@ -90,3 +95,20 @@ def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "
         res.quaternions[name] = q
         res.scores[name] = score(t, q, q_true, res.window_s)
     return res
+
+
+def _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The aided filter and the heading stage on a magnetometer simulated from the truth (declination from
+    the model's own field: the heading is true heading)."""
+    import math
+
+    import estimator
+    from estimator.heading import HeadingParams
+
+    from .mag_model import MagnetometerModel, simulate_magnetometer
+
+    model = mag_model or MagnetometerModel()
+    mag = simulate_magnetometer(t, q_true, model, seed=seed)
+    decl = math.atan2(model.field_ned_gauss[1], model.field_ned_gauss[0])
+    return estimator.estimate(t, gyro, accel, params, airspeed_m_s=aiding.airspeed_m_s, vel_ned_m_s=aiding.vel_ned_m_s,
+                              mag=mag, heading_params=HeadingParams(declination_rad=decl)).q, mag

@@ -62,6 +62,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--imu", type=instance_or_legacy, default=0, metavar="N",
                    help="with --log: the IMU instance to play (default 0)")
     hidden_alias(p, "--log-imu", "imu", type=int)
+    p.add_argument("--mag", choices=("auto", "on", "off"), default="auto",
+                   help="simulate the magnetometer (sim/mag_model.py) and run the 9-axis column gyrovert_9d; with "
+                        "--mavlink it is sent in the IMU messages (auto = on; off: none)")
     add_filter_arguments(p)
     from .suite_cli import add_suite_arguments
 
@@ -158,10 +161,13 @@ def run(args: argparse.Namespace) -> int:
 
     bar = ProgressBar(f"gyrovert sim {args.scenario}", unit=" s simulated")
     try:
+        from .bench import ESTIMATORS
+
+        estimators = tuple(e for e in ESTIMATORS if e != "gyrovert_9d" or args.mag != "off")
         result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu_model,
                            rate_hz=args.rate_hz if args.rate_hz is not None else 400.0,
                            seed=args.seed, duration_s=args.duration_s, params=params, imu_overrides=overrides,
-                           progress=bar)
+                           progress=bar, estimators=estimators)
     except (ValueError, TrimError) as exc:
         bar.finish()
         print(f"gyrovert sim: {exc}", file=sys.stderr)

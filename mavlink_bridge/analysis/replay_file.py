@@ -8,7 +8,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+import numpy as np
+
 from ..files.csvio import read_attitude_csv
+from ..files.heading_setup import heading_params_for
 from ..files.jsonio import json_ready
 from ..files.units import checked_table, reference_time_factor, units_from_args
 from ..logs import read_log
@@ -21,9 +24,11 @@ __all__ = ["replay_file"]
 
 def replay_file(path: str | Path, params=None, imu: int = 0, boot: int | None = None,
                 reference: str | Path | None = None, offline: bool = False,
-                units: argparse.Namespace | None = None) -> Replay:
+                units: argparse.Namespace | None = None, mag_options: dict | None = None) -> Replay:
     """Read ``path`` (any format :func:`~mavlink_bridge.logs.read_log` reads), check its units from the
-    data (``units``: the declared ones, ``--time-unit`` ...), replay it and summarise.
+    data (``units``: the declared ones, ``--time-unit`` ...), replay it and summarise. ``mag_options``:
+    ``--mag``, ``--declination-deg``, ``--mag-calibration``, ``--mag-tau-s`` (default: the magnetometer
+    when the log has one, declination from the World Magnetic Model at the log's GNSS position).
 
     ``reference``: an attitude CSV (t,qw,qx,qy,qz[,scored]) to compare with instead of the log's own
     attitude; the summary then also has ``score``, the benchmark metric against it. Raises
@@ -44,7 +49,13 @@ def replay_file(path: str | Path, params=None, imu: int = 0, boot: int | None = 
         t_ref, q_ref, scored, _ = read_attitude_csv(reference)
         t_ref = t_ref * reference_time_factor(log.imu.t_s, t_ref, units_from_args(units)[0])
         log.reference = ReferenceAttitude(t_ref, q_ref, f"{reference}")
-    r = replay_log(log, params, offline=offline)
+    m = log.imu.mag_gauss
+    try:
+        heading, notes = heading_params_for(argparse.Namespace(**(mag_options or {})),
+                                            m is not None and bool(np.isfinite(m).any()), log.params, log.position_deg)
+    except ValueError as exc:
+        raise LogFormatError(f"{path}: {exc}") from exc
+    r = replay_log(log, params, offline=offline, heading=heading, heading_notes=notes)
     if findings:
         r.summary["input_findings"] = json_ready(findings)
         r.summary["input_warnings"] = unit_warnings

@@ -47,15 +47,19 @@ def _aiding_kwargs(log: LogRead) -> tuple[dict, list[str]]:
     return kwargs, list(kwargs)
 
 
-def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
+def replay_log(log: LogRead, params=None, offline: bool = False, heading=None, heading_notes=()) -> Replay:
     """Run the estimator over the log (``offline``: the forward-backward estimate, when the estimator
-    has one) and compare it with the log's reference."""
+    has one) and compare it with the log's reference. ``heading``: HeadingParams to take the heading from
+    the log's magnetometer (None: gyro and GNSS only)."""
     from estimator import FilterParams, Status, accel_tilt_quaternion_array, estimate, estimate_offline
+
+    from .heading_report import apply_heading, heading_summary
 
     params = params if params is not None else FilterParams()
     t = log.imu.t_s
     kwargs, aiding_used = _aiding_kwargs(log)
     est = (estimate_offline if offline else estimate)(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, **kwargs)
+    est = apply_heading(log, est, heading)
     q_acc = accel_tilt_quaternion_array(log.imu.accel_m_s2)
     gated = (est.status & Status.GATED) > 0
     dt = np.diff(t, prepend=t[0]) if len(t) else np.zeros(0)
@@ -104,6 +108,7 @@ def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
         t_matched = ref.t_s[valid]
         summary["reference"] = ref.source
         summary["reference_samples_compared"] = int(valid.sum())
+        summary["heading"] = heading_summary(log, est, list(heading_notes), q_at[valid], ref.q[valid])
         summary["difference"] = summarise_differences(diff)
         summary["difference_accel_only"] = summarise_differences(diff_acc)
         for name, alt in log.alternatives.items():
@@ -113,6 +118,7 @@ def replay_log(log: LogRead, params=None, offline: bool = False) -> Replay:
                 difference_series(qa[va], ref.q[va]))
     else:
         summary["reference"] = None
+        summary["heading"] = heading_summary(log, est, list(heading_notes))
     return Replay(log, est, q_acc, gated, diff, diff_acc, t_matched, json_ready(summary))
 
 
@@ -243,6 +249,11 @@ def write_report(r: Replay, folder: str | Path) -> dict[str, Path]:
     write_json(paths["json"], r.summary)
     paths["markdown"].write_text(markdown_summary(r.summary))
     _plot(r, paths["png"])
+    if getattr(r.estimate, "heading", None) is not None:
+        from .heading_report import plot_heading
+
+        paths["heading_png"] = folder / "heading.png"
+        plot_heading(r, paths["heading_png"])
     return paths
 
 

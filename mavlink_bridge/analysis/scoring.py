@@ -65,4 +65,6 @@ def score_against_reference(t_s, q_est, accel_m_s2, t_ref, q_ref, scored) -> dic
         stats = inclination_stats(err)
         out[name] = {"inclination_rmse_deg": stats["inclination_rmse_deg"],
                      "inclination_max_deg": stats["inclination_max_deg"]}
+    # heading too (meaningful with the magnetometer; without it the gyro's yaw starts at 0)
+    out["gyrovert"]["heading_rmse_deg"] = metrics.rmse(np.degrees(metrics.heading_error_rad(q_at[mask], q_ref[mask])))
     return out

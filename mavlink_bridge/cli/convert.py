@@ -23,6 +23,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reference-out", type=Path, metavar="REF.csv",
                    help="also write the autopilot's attitude as t,qw,qx,qy,qz")
     add_log_selection(p)
+    p.add_argument("--mag", choices=("auto", "on", "off"), default="auto",
+                   help="write the magnetometer as mx,my,mz [gauss]: auto (when the log has one), on (require "
+                        "it), off (leave it out)")
     from ..files.units import add_unit_arguments
 
     add_unit_arguments(p)
@@ -48,6 +51,10 @@ def run(args: argparse.Namespace) -> int:
         return fail(PROG, f"{'error: ' if isinstance(exc, InputUnitsError) else ''}{exc}", EXIT_INPUT)
     for w in unit_warnings:
         print(f"gyrovert convert: {args.input}: warning: {w}", file=sys.stderr)
+    if args.mag == "off":
+        log.imu.mag_gauss = None
+    elif args.mag == "on" and log.imu.mag_gauss is None:
+        return fail(PROG, f"{args.input}: --mag on, but the log has no magnetometer data", EXIT_INPUT)
     write_imu_csv(args.output, log.imu)
     print(f"gyrovert convert: {args.input} ({log.format}, {log.autopilot}): {log.counts.summary()}")
     for note in log.counts.notes:

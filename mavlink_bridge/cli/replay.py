@@ -47,6 +47,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
     add_unit_arguments(p)
     add_filter_arguments(p)
+    from ..files.heading_setup import add_mag_arguments
+
+    add_mag_arguments(p)
+
+
+def _mag_options(args: argparse.Namespace) -> dict:
+    """The heading options, as a plain dict a worker process can take."""
+    return {k: getattr(args, k, None) for k in ("mag", "declination_deg", "mag_calibration", "mag_tau_s")}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -64,14 +72,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
-                reference: Path | None = None, offline: bool = False, units=None):
+                reference: Path | None = None, offline: bool = False, units=None, mag_options: dict | None = None):
     """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
     from mavlink_bridge.analysis.replay_file import replay_file
     from mavlink_bridge.analysis.report import write_report
     from mavlink_bridge.files.csvio import write_estimate_csv
     from mavlink_bridge.files.jsonio import write_json
 
-    r = replay_file(path, params, imu=imu, boot=boot, reference=reference, offline=offline, units=units)
+    r = replay_file(path, params, imu=imu, boot=boot, reference=reference, offline=offline, units=units,
+                    mag_options=mag_options)
     if output is not None:
         write_estimate_csv(output, r.estimate)
         r.summary["output"] = str(output)
@@ -82,12 +91,13 @@ def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report:
     return r.summary, r
 
 
-def _job(path: Path, params, imu, boot, output, report, offline=False, units=None) -> dict:
+def _job(path: Path, params, imu, boot, output, report, offline=False, units=None, mag_options=None) -> dict:
     """One log of a many-log run, in a worker process: errors become a row, never a crash."""
     from mavlink_bridge.logs import LogFormatError
 
     try:
-        return _replay_one(path, params, imu, boot, output, report, offline=offline, units=units)[0]
+        return _replay_one(path, params, imu, boot, output, report, offline=offline, units=units,
+                           mag_options=mag_options)[0]
     except (LogFormatError, OSError) as exc:
         return {"log": str(path), "error": str(exc)}
 
@@ -119,7 +129,8 @@ def _run_many(args: argparse.Namespace) -> int:
         args.output.mkdir(parents=True, exist_ok=True)
     jobs = [(p, params, args.imu, args.boot,
              args.output / f"{stems[p]}.estimate.csv" if args.output else None,
-             args.report / stems[p] if args.report else None, args.offline, _unit_args(args)) for p in args.inputs]
+             args.report / stems[p] if args.report else None, args.offline, _unit_args(args), _mag_options(args))
+            for p in args.inputs]
     summaries: dict[Path, dict] = {}
     from .progress import ProgressBar
 
@@ -160,7 +171,7 @@ def _run_one(args: argparse.Namespace) -> int:
     path = args.inputs[0]
     try:
         summary, _ = _replay_one(path, params, args.imu, args.boot, args.output, args.report, args.reference,
-                                 offline=args.offline, units=_unit_args(args))
+                                 offline=args.offline, units=_unit_args(args), mag_options=_mag_options(args))
     except (LogFormatError, CsvContractError) as exc:
         return fail(PROG, f"{'error: ' if isinstance(exc, InputUnitsError) else ''}{exc}", EXIT_INPUT)
     except OSError as exc:

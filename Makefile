@@ -34,8 +34,11 @@ bench: $(STAMP)
 	$(PY) benchmarks/broad.py
 	$(PY) benchmarks/speed.py
 
+# The Monte-Carlo suite (issue 13): 9 airframes x their manoeuvres x 2 seeds, both halves, on 2 cores;
+# BASELINE=FILE (a previous sim_suite_out/suite.json) fails on a regression. The per-scenario table of the
+# original c172x/f16 bench: $(PY) benchmarks/sim_suite.py.
 bench-sim: $(STAMP)
-	$(PY) benchmarks/sim_suite.py
+	$(VENV)/bin/gyrovert sim suite -o sim_suite_out --jobs 2 $(if $(BASELINE),--baseline $(BASELINE),)
 
 # IMU at 1 kHz in real time for 60 s through the bridge: latency and CPU (SOAK=1: 10 minutes, memory).
 bench-latency: $(STAMP)
@@ -45,4 +48,4 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
 clean:
-	rm -rf $(VENV) demo_estimate.csv .pytest_cache
+	rm -rf $(VENV) demo_estimate.csv .pytest_cache sim_suite_out

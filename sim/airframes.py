@@ -1,15 +1,19 @@
 """The airframes of ``gyrovert sim suite``: JSBSim models from the jsbsim wheel, how to fly each, which half it is in.
 
 Every entry was checked in jsbsim 1.3.3: it loads, JSBSim trims it (or, where it does not, the pilot
-flies it level from the initial condition before the record starts) and the pilot flies the manoeuvres
-listed for it. Airframes of the wheel left out, and why (measured):
+flies it level from the initial condition for ``settle_s`` before the record starts) and the pilot flies
+the manoeuvres listed for it. Measured, and why some are not flown:
 
-* ``pa28``, ``pc7``, ``p51d``, ``c310``, ``f22``: ``do_trim`` fails in level flight ("udot doesn't appear
-  to be trimmable") with the engines running; untrimmed, the p51d rolls past 130 deg in 5 s.
-* ``f15``: trims, but neither the c172x loops scaled to its speed nor the f16's keep it in the air (it
-  departs within seconds, rolling through 180 deg).
-* Not flown where they fail (measured): loops on the A4 and T38 (they leave the loop diving, inverted,
-  before the pilot recovers), the take-off of the c182 (full throttle on the runway, it does not move).
+* ``pa28``, ``pc7``, ``p51d``: ``do_trim`` fails in level flight ("udot doesn't appear to be trimmable")
+  with the engines running (untrimmed, with the controls free, the p51d rolls past 130 deg in 5 s); they
+  start untrimmed and the pilot levels them off in 15 s. The pa28 does not hold 100 kt at full throttle
+  (it settles near 80 kt) and loses 280 m in a 60-degree turn, so it flies only reversals, accelerations
+  and turbulence; the p51d leaves its loop and pull-up with 20 deg of bank (not flown); the pc7's loop
+  ends inverted (not flown).
+* ``f15``, ``f22``: neither the c172x loops scaled to their speed nor the f16's keep them in the air (they
+  depart within seconds, rolling through 180 deg); ``c310`` does not trim either (not tried further).
+* Not flown where they fail: loops on the A4 and T38 (they leave the loop diving, inverted, before the
+  pilot recovers), the take-off of the c182 (full throttle on the runway, it does not move).
 * ``F450`` (the quadcopter) loads, but its own flight-control file reads ``sensor/imu/gyroZ_rps`` from a
   sensor system that is not shipped; it is flown here through its per-motor inputs
   (``fcs/cmd??_ext_nd``) by :mod:`sim.multicopter` instead.
@@ -60,6 +64,12 @@ class Airframe:
     """Starting (slow) speed of the full-power acceleration."""
     v_rotate_m_s: float = 28.0
     climb_pitch_deg: float = 8.0
+    trim: bool = True
+    """False: JSBSim cannot trim it; it starts from the initial condition at ``throttle0`` and the pilot
+    flies it level during ``settle_s`` before the record starts."""
+    throttle0: float = 0.7
+    settle_s: float = 1.0
+    """Flown before the record starts (the trim's transient; the quadcopter's motors spinning up)."""
 
 
 def _prop_gains(v_m_s: float, ref: Gains = GAINS["c172x"], v_ref_m_s: float = 100 * KT_TO_M_S,
@@ -88,6 +98,9 @@ AIRFRAMES: dict[str, Airframe] = {a.name: a for a in (
     Airframe("A4", "plane", "tune", "Douglas A-4 Skyhawk", 3000.0, 400 * KT_TO_M_S, _prop_gains(400 * KT_TO_M_S),
              pullup_n=5.0, pullup_pitch_deg=30.0, rollrev_bank_deg=60.0, rollrev_half_period_s=3.5,
              accel_slow_m_s=300 * KT_TO_M_S, manoeuvres=NO_LOOP_NO_TAKEOFF),
+    Airframe("p51d", "plane", "tune", "North American P-51D Mustang (untrimmed: JSBSim cannot trim it)", 2000.0,
+             250 * KT_TO_M_S, _prop_gains(250 * KT_TO_M_S), accel_slow_m_s=200 * KT_TO_M_S, trim=False,
+             throttle0=0.9, settle_s=15.0, manoeuvres=("turn60", "rollrev", "accel", "turbulence")),
     # ---- CHECK half ----
     Airframe("J3Cub", "plane", "check", "Piper J-3 Cub", 500.0, 65 * KT_TO_M_S, _prop_gains(65 * KT_TO_M_S),
              loop_n=3.0, loop_airspeed_m_s=80 * KT_TO_M_S, pullup_n=2.2, accel_slow_m_s=50 * KT_TO_M_S,
@@ -101,9 +114,15 @@ AIRFRAMES: dict[str, Airframe] = {a.name: a for a in (
     Airframe("T38", "plane", "check", "Northrop T-38 Talon", 3000.0, 400 * KT_TO_M_S, _prop_gains(400 * KT_TO_M_S),
              pullup_n=5.0, pullup_pitch_deg=30.0, rollrev_bank_deg=60.0, rollrev_half_period_s=3.5,
              accel_slow_m_s=300 * KT_TO_M_S, manoeuvres=NO_LOOP_NO_TAKEOFF),
+    Airframe("pc7", "plane", "check", "Pilatus PC-7, turboprop trainer (untrimmed: JSBSim cannot trim it)",
+             2000.0, 180 * KT_TO_M_S, _prop_gains(180 * KT_TO_M_S), accel_slow_m_s=140 * KT_TO_M_S, trim=False,
+             settle_s=15.0, manoeuvres=NO_LOOP_NO_TAKEOFF),
+    Airframe("pa28", "plane", "check", "Piper PA-28 (untrimmed: JSBSim cannot trim it)", 1000.0, 100 * KT_TO_M_S,
+             _prop_gains(100 * KT_TO_M_S), accel_slow_m_s=75 * KT_TO_M_S, trim=False, throttle0=0.9, settle_s=15.0,
+             manoeuvres=("rollrev", "accel", "turbulence")),
     # ---- both, by seed ----
     Airframe("F450", "multicopter", "both", "DJI F450 quadcopter, 1.4 kg (motors driven by sim.multicopter)",
-             100.0, 0.0, None, manoeuvres=MULTICOPTER_MANOEUVRES),
+             100.0, 0.0, None, manoeuvres=MULTICOPTER_MANOEUVRES, trim=False, settle_s=3.0),
 )}
 
 

@@ -11,8 +11,8 @@ The run list is fixed (:func:`run_list`): every manoeuvre an airframe flies, two
 or three short runs (``small``, for the test suite). Seeds come from the master seed and the run's id,
 so a run's numbers do not depend on which other runs are selected, on ``--jobs`` or on the order.
 
-Split (fixed): a run's half is its airframe's (``tune``: c172x, f16, c172p, A4; ``check``: J3Cub, c182,
-t6texan2, T38); the F450 quadcopter's seed 0 runs are TUNE and seed 1 runs CHECK.
+Split (fixed): a run's half is its airframe's (``tune``: c172x, f16, c172p, A4, p51d; ``check``: J3Cub,
+c182, t6texan2, T38, pc7, pa28); the F450 quadcopter's seed-0 runs are TUNE and its seed-1 runs CHECK.
 
 Regression rule (``--baseline``): a run regresses when, for gyrovert aided or unaided, its tilt RMSE
 exceeds ``baseline * (1 + rel) + abs_rmse`` or its tilt max exceeds ``baseline * (1 + rel) + abs_max``

@@ -61,14 +61,17 @@ def fly_manoeuvre(airframe: Airframe, manoeuvre: str, duration_s: float, rate_hz
     dt = period / substeps
     ac = JsbsimAircraft(airframe.name, dt)
     state = ac.initialise(altitude_m=plan.altitude_m, airspeed_m_s=plan.airspeed_m_s, on_ground=plan.on_ground,
-                          trim=not quad)
+                          trim=airframe.trim)
+    if not (airframe.trim or quad):
+        ac.set_controls(aileron=0.0, elevator=0.0, rudder=0.0, throttle=airframe.throttle0)
     pilot = QuadPilot(dt) if quad else PlanePilot(airframe, dt, ac.throttle)
     # settle before the record starts: the quadcopter spins its motors up from the initial condition,
-    # the planes fly off the trim's transient
+    # the planes fly off the trim's transient (or, untrimmed, to level flight)
     first = plan.phases[0]
     ac.set_turbulence(0, 0.0)
-    for _ in range(int(round((3.0 if quad else 1.0) / dt))):
-        cmd = first.command(state, PhaseContext(entry=state, start=state, t_in_phase_s=0.0))
+    initial = PhaseContext(entry=state, start=state, t_in_phase_s=0.0)
+    for _ in range(int(round(airframe.settle_s / dt))):
+        cmd = first.command(state, initial)
         pilot.act(ac, state, cmd)
         state = ac.step()
     start = state

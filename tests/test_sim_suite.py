@@ -119,8 +119,8 @@ def test_split_is_fixed_and_halves_partition_the_full_list():
     tune, check = run_list("full", "tune"), run_list("full", "check")
     assert {r.run_id for r in tune} | {r.run_id for r in check} == {r.run_id for r in full}
     assert not {r.run_id for r in tune} & {r.run_id for r in check}
-    assert {r.airframe for r in tune if r.airframe != "F450"} == {"c172x", "f16", "c172p", "A4"}
-    assert {r.airframe for r in check if r.airframe != "F450"} == {"J3Cub", "c182", "t6texan2", "T38"}
+    assert {r.airframe for r in tune if r.airframe != "F450"} == {"c172x", "f16", "c172p", "A4", "p51d"}
+    assert {r.airframe for r in check if r.airframe != "F450"} == {"J3Cub", "c182", "t6texan2", "T38", "pc7", "pa28"}
     assert len({r.airframe for r in full}) >= 8 and len(AIRFRAMES) >= 8
     # a run's seed depends on its id and the master seed only
     assert {r.run_id: r.seed for r in tune}.items() <= {r.run_id: r.seed for r in full}.items()

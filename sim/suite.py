@@ -130,12 +130,35 @@ def _estimate(name: str, t, gyro, accel, streams) -> np.ndarray:
     return references.run_reference(name, t, gyro, accel)
 
 
-def run_one(spec: RunSpec) -> dict:
-    """Fly, measure, estimate, score one run; a failure is recorded in the result (``error``), never raised."""
+def parse_sensor_overrides(items: list[str]) -> dict:
+    """``["gnss_latency_s=0", "imu_gaps="]`` -> ``{"gnss_latency_s": 0.0, "imu_gaps": ()}`` (an ablation:
+    every run keeps its other drawn conditions). Spans are ``start:length`` separated by ``;``."""
+    fields = {f for f in SensorSpec.__dataclass_fields__}
+    out: dict = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or key not in fields:
+            raise ValueError(f"--set expects FIELD=VALUE with FIELD one of {', '.join(sorted(fields))}, got {item!r}")
+        if key in ("imu_gaps", "gnss_dropouts"):
+            out[key] = tuple(tuple(float(x) for x in span.split(":")) for span in value.split(";") if span)
+        elif key == "has_airspeed":
+            out[key] = value.lower() in ("1", "true", "yes")
+        else:
+            out[key] = float(value)
+    return out
+
+
+def run_one(spec: RunSpec, sensor_overrides: dict | None = None) -> dict:
+    """Fly, measure, estimate, score one run; a failure is recorded in the result (``error``), never raised.
+
+    ``sensor_overrides`` replaces fields of the drawn :class:`SensorSpec` (after the draw, so nothing else
+    of the run changes): what-if runs, e.g. GNSS without latency."""
     t_start = time.perf_counter()
     airframe = AIRFRAMES[spec.airframe]
     rng = np.random.default_rng(spec.seed)
     imu_name, overrides, sensors = draw_spec(rng, airframe, spec.duration_s)
+    if sensor_overrides:
+        sensors = replace(sensors, **sensor_overrides)
     out: dict = {"id": spec.run_id, "split": spec.split, "airframe": spec.airframe, "manoeuvre": spec.manoeuvre,
                  "k": spec.k, "seed": spec.seed, "duration_s": spec.duration_s, "rate_hz": spec.rate_hz,
                  "imu": imu_name, "imu_overrides": overrides, "sensors": sensors.as_dict(), "scores": {},

@@ -39,6 +39,9 @@ def add_suite_arguments(p: argparse.ArgumentParser) -> None:
                    help="absolute tilt-RMSE margin of --baseline (default 0.05 deg)")
     g.add_argument("--margin-max", type=float, default=0.2, metavar="DEG",
                    help="absolute tilt-max margin of --baseline (default 0.2 deg)")
+    g.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                   help="what-if: override a drawn sensor condition in every run, e.g. gnss_latency_s=0, "
+                        "imu_gaps= (none), gnss_dropouts=10:2 (sim/suite_sensors.py SensorSpec); repeatable")
     g.add_argument("--fail-on-target", action="store_true",
                    help="also exit 1 when gyrovert aided misses issue 13's target (RMSE < 0.5, max < 1.5 deg)")
 
@@ -53,7 +56,7 @@ def format_table(results: list[dict], regressions: dict[str, list[str]] | None =
     from .suite import ESTIMATORS, TARGET_MAX_DEG, TARGET_RMSE_DEG, meets_target, summarise
 
     head = (f"{'run':<22}{'half':<6}{'IMU':<10}{'GNSS':>9}{'n [g]':>10}{'floor':>6}"
-            + "".join(f"{LABELS[e]:>11}" for e in ESTIMATORS) + f"{'target':>8}{'wall':>6}")
+            + "".join(f"{LABELS[e]:>12}" for e in ESTIMATORS) + f"{'target':>8}{'wall':>6}")
     lines = ["tilt error RMSE/max [deg] against JSBSim's truth, after a 5-s warm-up; floor: atan(b_a/g) of the "
              f"drawn accelerometer bias; target: aided RMSE < {TARGET_RMSE_DEG} and max < {TARGET_MAX_DEG}", head,
              "-" * len(head)]
@@ -69,7 +72,7 @@ def format_table(results: list[dict], regressions: dict[str, list[str]] | None =
             mark += " REG"
         lines.append(f"{r['id']:<22}{r['split']:<6}{r['imu']:<10}{gnss:>9}"
                      f"{r['load_factor_min']:>5.1f}..{r['load_factor_max']:<3.1f}{r['accel_bias_floor_deg']:>6.2f}"
-                     + "".join(f"{_cell(r['scores'].get(e)):>11}" for e in ESTIMATORS)
+                     + "".join(f"{_cell(r['scores'].get(e)):>12}" for e in ESTIMATORS)
                      + f"{mark:>8}{r['wall_s']:>6.1f}")
     summary = summarise(results)
     lines.append("")
@@ -133,7 +136,9 @@ def _load_baseline(path: Path) -> list[dict]:
 
 
 def run_suite(args: argparse.Namespace) -> int:
-    from .suite import Margins, compare, meets_target, run_list, run_one, summarise
+    from functools import partial
+
+    from .suite import Margins, compare, meets_target, parse_sensor_overrides, run_list, run_one, summarise
 
     try:
         specs = run_list("small" if args.small else "full", args.split, args.seed, args.rate, args.seeds)
@@ -142,17 +147,19 @@ def run_suite(args: argparse.Namespace) -> int:
         if jobs < 1:
             raise ValueError(f"--jobs must be >= 1, got {jobs}")
         baseline = _load_baseline(args.baseline) if args.baseline else None
+        sensor_overrides = parse_sensor_overrides(args.set)
     except (ValueError, OSError) as exc:  # json.JSONDecodeError is a ValueError
         print(f"gyrovert sim suite: {exc}", file=sys.stderr)
         return 2
     if args.only:
         specs = [s for s in specs if args.only in s.run_id]
     t0 = time.perf_counter()
+    one = partial(run_one, sensor_overrides=sensor_overrides)
     if jobs == 1 or len(specs) <= 1:
-        results = [run_one(s) for s in specs]
+        results = [one(s) for s in specs]
     else:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            results = list(pool.map(run_one, specs))
+            results = list(pool.map(one, specs))
     total = time.perf_counter() - t0
 
     regressions = compare(results, baseline, margins) if baseline is not None else None
@@ -165,6 +172,7 @@ def run_suite(args: argparse.Namespace) -> int:
     json_path = args.json or (args.output / "suite.json" if args.output else None)
     junit_path = args.junit or (args.output / "suite.junit.xml" if args.output else None)
     doc = {"suite": "gyrovert sim suite", "size": "small" if args.small else "full", "split": args.split,
+           "sensor_overrides": {k: list(v) if isinstance(v, tuple) else v for k, v in sensor_overrides.items()},
            "master_seed": args.seed, "margins": margins.__dict__, "wall_s": total, "runs": results,
            "summary": summarise(results)}
     for path, data in ((json_path, (json.dumps(doc, indent=1, allow_nan=True) + "\n").encode()),

@@ -7,8 +7,10 @@ acts at every JSBSim step (at least 100 Hz for planes, 400 Hz for the quadcopter
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -49,6 +51,24 @@ class PlanePilot:
             ac.set_steering(rudder)
 
 
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """JSBSim's C++ loader prints to file descriptor 1 whatever its debug level (the F450: "INCOMPATIBLE
+    CFG FILE", "Failed to tie property ..."; the p51d: "already defined"); keep the suite's table clean."""
+    try:
+        saved = os.dup(1)
+    except OSError:  # no stdout at all
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def fly_manoeuvre(airframe: Airframe, manoeuvre: str, duration_s: float, rate_hz: float = 400.0,
                   progress: Callable[[float, float], None] | None = None) -> Flight:
     """Fly ``manoeuvre`` on ``airframe`` for ``duration_s``; the truth at ``rate_hz`` (the IMU's clock)."""
@@ -59,9 +79,10 @@ def fly_manoeuvre(airframe: Airframe, manoeuvre: str, duration_s: float, rate_hz
     substeps = max(1, math.ceil((400.0 if quad else 100.0) / rate_hz))
     period = 1.0 / rate_hz
     dt = period / substeps
-    ac = JsbsimAircraft(airframe.name, dt)
-    state = ac.initialise(altitude_m=plan.altitude_m, airspeed_m_s=plan.airspeed_m_s, on_ground=plan.on_ground,
-                          trim=airframe.trim)
+    with _quiet_stdout():
+        ac = JsbsimAircraft(airframe.name, dt)
+        state = ac.initialise(altitude_m=plan.altitude_m, airspeed_m_s=plan.airspeed_m_s, on_ground=plan.on_ground,
+                              trim=airframe.trim)
     if not (airframe.trim or quad):
         ac.set_controls(aileron=0.0, elevator=0.0, rudder=0.0, throttle=airframe.throttle0)
     pilot = QuadPilot(dt) if quad else PlanePilot(airframe, dt, ac.throttle)

@@ -7,7 +7,7 @@ function of the state), parameterised by the airframe's speeds and limits instea
   factor), ``pullup`` (g-limited pull-up, push-over, level off), ``rollrev`` (fast roll reversals),
   ``accel`` (full power, then idle), ``turbulence`` (moderate Dryden turbulence), ``takeoff`` (roll,
   rotation, climb-out);
-* the multicopter: ``hover`` (in gusts), ``dash`` (fast straight dashes out and back, hard stops),
+* the multicopter: ``hover`` (position hold in gusts), ``dash`` (fast straight dashes out and back, hard stops),
   ``circle`` (a fast circle at constant speed, then a stop).
 
 Phase lengths scale with the requested duration.
@@ -155,9 +155,19 @@ def _quad_hold(a: Airframe):
 
 
 def _hover(a: Airframe, d: float) -> Plan:
+    """Position hold: the F450's airframe has almost no drag, so JSBSim's gusts barely move it; the small
+    velocity corrections a position controller makes in gusty air are flown instead (two incommensurate
+    sines per axis, up to about 2 m/s), with the turbulence on."""
+
+    def station_keeping(s, c):
+        t = c.t_in_phase_s
+        return QuadCommand(vel_north_m_s=1.2 * math.sin(0.7 * t) + 0.6 * math.sin(1.9 * t + 1.0),
+                           vel_east_m_s=1.2 * math.sin(0.5 * t + 2.0) + 0.6 * math.sin(2.3 * t),
+                           altitude_m=a.altitude_m, yaw_rad=c.start.yaw_rad)
+
     return Plan(a.altitude_m, 0.0, [
         Phase("hover", 0.2 * d, _quad_hold(a)),
-        Phase("hover in gusts", 0.8 * d, _quad_hold(a), manoeuvre=True, turbulence=(3, 8.0)),
+        Phase("position hold in gusts", 0.8 * d, station_keeping, manoeuvre=True, turbulence=(3, 8.0)),
     ])
 
 

@@ -29,7 +29,8 @@ __all__ = ["fly_manoeuvre", "PlanePilot"]
 
 
 class PlanePilot:
-    """:class:`sim.autopilot.Autopilot`, plus the loop: elevator PI on the load factor, aileron holding p = 0."""
+    """:class:`sim.autopilot.Autopilot`, plus the loop: elevator PI on the load factor, aileron keeping the
+    wings level in the loop's plane."""
 
     def __init__(self, airframe: Airframe, dt_s: float, throttle0: float) -> None:
         self.ap = Autopilot(airframe.name, dt_s, throttle0, gains=airframe.gains)
@@ -43,7 +44,11 @@ class PlanePilot:
             e_n = c.load_factor - s.load_factor
             self._i_n = min(max(self._i_n + 0.3 * g.kp_pitch * e_n * self.dt_s, -1.0), 1.0)
             elevator = -min(max(0.1 * g.kp_pitch * e_n + self._i_n, -1.0), 1.0)
-            aileron = min(max(-g.kp_roll * s.rates_rad_s[0], -1.0), 1.0)
+            # wings level in the loop's plane: drive the body y axis's down component, sin(phi) cos(theta),
+            # to zero along its gradient in roll (valid upright, inverted and through the vertical)
+            y_down = math.sin(s.roll_rad) * math.cos(s.pitch_rad)
+            p_cmd = -2.0 * y_down * math.cos(s.roll_rad) * math.cos(s.pitch_rad)
+            aileron = min(max(g.kp_roll * (p_cmd - s.rates_rad_s[0]), -1.0), 1.0)
         else:
             self._i_n = -elevator
         ac.set_controls(aileron=aileron, elevator=elevator, rudder=rudder, throttle=throttle)

@@ -16,8 +16,9 @@ c182, t6texan2, T38, pc7, pa28); the F450 quadcopter's seed-0 runs are TUNE and 
 
 Regression rule (``--baseline``): a run regresses when, for gyrovert aided or unaided, its tilt RMSE
 exceeds ``baseline * (1 + rel) + abs_rmse`` or its tilt max exceeds ``baseline * (1 + rel) + abs_max``
-(defaults: rel 10 %, abs 0.05 deg RMSE, 0.2 deg max), or when the run fails where the baseline's did
-not. Runs absent from the baseline are reported, not failed.
+(defaults: rel 10 %, abs 0.05 deg RMSE, 0.2 deg max), when it gives more non-finite attitudes than the
+baseline, when the estimator raises, or when the run fails to fly where the baseline's did not. Runs
+absent from the baseline are reported, not failed.
 """
 
 from __future__ import annotations
@@ -179,16 +180,22 @@ def run_one(spec: RunSpec, sensor_overrides: dict | None = None) -> dict:
                 "gnss_fixes": streams.gnss_fixes, "airspeed_readings": streams.airspeed_readings,
                 "load_factor_min": n_lo, "load_factor_max": n_hi, "manoeuvre_window_s": list(window),
                 "accel_bias_floor_deg": bias_floor_deg(imu.accel_bias_m_s2)})
+    out["estimator_errors"] = {}
     for name in ESTIMATORS:
         try:
             q = _estimate(name, imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, streams)
         except references.UnavailableError as exc:
             out["unavailable"][name] = str(exc)
             continue
+        except Exception as exc:  # an estimator that raises has no score: --baseline counts it a regression
+            out["estimator_errors"][name] = f"{type(exc).__name__}: {exc}"
+            continue
         s = score(imu.t_s, q, q_true, window)
         out["scores"][name] = {"tilt_rmse_deg": s["tilt_rmse_run_deg"], "tilt_max_deg": s["tilt_max_run_deg"],
                                "tilt_rmse_manoeuvre_deg": s["tilt_rmse_manoeuvre_deg"],
-                               "tilt_max_manoeuvre_deg": s["tilt_max_manoeuvre_deg"], "recovery_s": s["recovery_s"]}
+                               "tilt_max_manoeuvre_deg": s["tilt_max_manoeuvre_deg"], "recovery_s": s["recovery_s"],
+                               # the scores skip non-finite samples; these are counted, and fail --baseline
+                               "nonfinite_samples": int((~np.isfinite(q).all(axis=1)).sum())}
     out["wall_s"] = time.perf_counter() - t_start
     return out
 
@@ -198,7 +205,8 @@ def meets_target(result: dict) -> bool | None:
     s = result["scores"].get("gyrovert_aided")
     if s is None:
         return None
-    return bool(s["tilt_rmse_deg"] < TARGET_RMSE_DEG and s["tilt_max_deg"] < TARGET_MAX_DEG)
+    return bool(s["tilt_rmse_deg"] < TARGET_RMSE_DEG and s["tilt_max_deg"] < TARGET_MAX_DEG
+                and not s.get("nonfinite_samples"))
 
 
 # ---- baseline ---------------------------------------------------------------------------------------
@@ -240,8 +248,12 @@ def compare(results: list[dict], baseline: list[dict], margins: Margins = Margin
             if old is None:
                 continue
             if new is None:
-                reasons.append(f"{est} did not run")
+                why = r.get("estimator_errors", {}).get(est) or r.get("unavailable", {}).get(est, "")
+                reasons.append(f"{est} did not run{f' ({why})' if why else ''}")
                 continue
+            if new.get("nonfinite_samples", 0) > old.get("nonfinite_samples", 0):
+                reasons.append(f"{est} gave {new['nonfinite_samples']} non-finite attitudes "
+                               f"(baseline {old.get('nonfinite_samples', 0)})")
             for key, absolute in (("tilt_rmse_deg", margins.abs_rmse_deg), ("tilt_max_deg", margins.abs_max_deg)):
                 if _worse(new[key], old[key], margins.rel, absolute):
                     reasons.append(f"{est} {key} {new[key]:.3f} > baseline {old[key]:.3f} "

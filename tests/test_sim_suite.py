@@ -103,6 +103,12 @@ def test_compare_margins_are_the_documented_ones():
     assert compare(run(1.0, 2.401), base)["x"]
     assert compare(run(float("nan"), 2.0), base)["x"]  # NaN is a regression, not a pass
     assert compare(run(1.2, 2.0), base, Margins(rel=0.0, abs_rmse_deg=0.25))["x"] == []
+    nonfinite = run(1.0, 2.0)
+    nonfinite[0]["scores"]["gyrovert_aided"]["nonfinite_samples"] = 3  # scores skip them: counted instead
+    assert "non-finite" in compare(nonfinite, base)["x"][0]
+    raised = [{"id": "x", "scores": {}, "estimator_errors": {"gyrovert_aided": "ValueError: boom"}}]
+    assert compare(raised, base)["x"] == ["gyrovert_aided did not run (ValueError: boom)"]
+    assert compare([{"id": "y", "scores": {}}], base) == {"_new": ["y"], "_missing": ["x"]}
     with pytest.raises(ValueError, match="margin rel"):
         Margins(rel=-1.0)
 

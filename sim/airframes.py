@@ -7,9 +7,8 @@ the manoeuvres listed for it. Measured, and why some are not flown:
 * ``pa28``, ``pc7``, ``p51d``: ``do_trim`` fails in level flight ("udot doesn't appear to be trimmable")
   with the engines running (untrimmed, with the controls free, the p51d rolls past 130 deg in 5 s); they
   start untrimmed and the pilot levels them off in 15 s. The pa28 does not hold 100 kt at full throttle
-  (it settles near 80 kt) and loses 280 m in a 60-degree turn, so it flies only reversals, accelerations
-  and turbulence; the p51d leaves its loop and pull-up with 20 deg of bank (not flown); the pc7's loop
-  ends inverted (not flown).
+  (it settles near 80 kt), pulls only 1.8 g and loses 180 m in the 60-degree turn; loops are not flown
+  on these three (the p51d's and the pc7's stall at the top, under 8 m/s).
 * ``f15``, ``f22``: neither the c172x loops scaled to their speed nor the f16's keep them in the air (they
   depart within seconds, rolling through 180 deg); ``c310`` does not trim either (not tried further).
 * Not flown where they fail: loops on the A4 and T38 (they leave the loop diving, inverted, before the
@@ -73,13 +72,19 @@ class Airframe:
 
 
 def _prop_gains(v_m_s: float, ref: Gains = GAINS["c172x"], v_ref_m_s: float = 100 * KT_TO_M_S,
-                power: float = 1.0) -> Gains:
+                power: float = 1.0, yaw: float = 1.0) -> Gains:
     """The c172x loops scaled to another speed. Surface effectiveness grows with dynamic pressure (~V^2),
     but the rate loops also need more bandwidth at speed: ``(V_ref / V) ** power``, power 1 (measured:
-    with 2 the A4 and T38 fly 5-g pull-ups at under 2 g and lose 600 m in a 60-degree turn)."""
+    with 2 the A4 and T38 fly 5-g pull-ups at under 2 g and lose 600 m in a 60-degree turn).
+
+    ``yaw`` scales the ball-centring rudder loop. Measured (RMS lateral specific force over 40 s): with the
+    c172x's gains the c172p, c182, pa28, p51d, A4 and T38 oscillate in yaw at about 0.3 Hz (2.6-4.9 m/s^2
+    in turbulence or in the 60-degree turn), the t6texan2 at up to 8.6 m/s^2; a quarter of the gain brings
+    them to 0.1-0.8 m/s^2, the t6texan2 needs none (0.65-0.75)."""
     k = (v_ref_m_s / v_m_s) ** power
     return replace(ref, kp_roll=ref.kp_roll * k, ki_roll=ref.ki_roll * k, kp_pitch=ref.kp_pitch * k,
-                   ki_pitch=ref.ki_pitch * k, k_ff_n=ref.k_ff_n * k)
+                   ki_pitch=ref.ki_pitch * k, k_ff_n=ref.k_ff_n * k, kp_yaw=ref.kp_yaw * yaw,
+                   ki_yaw=ref.ki_yaw * yaw)
 
 
 _C172X_V = 100 * KT_TO_M_S
@@ -93,33 +98,35 @@ AIRFRAMES: dict[str, Airframe] = {a.name: a for a in (
              loop_n=5.0, loop_airspeed_m_s=_F16_V, pullup_n=5.5, pullup_pitch_deg=30.0, rollrev_bank_deg=80.0,
              rollrev_half_period_s=2.0, accel_slow_m_s=300 * KT_TO_M_S, v_rotate_m_s=80.0, climb_pitch_deg=10.0,
              manoeuvres=PLANE_MANOEUVRES[:-1]),
-    Airframe("c172p", "plane", "tune", "Cessna 172P", 1000.0, _C172X_V, GAINS["c172x"],
+    Airframe("c172p", "plane", "tune", "Cessna 172P", 1000.0, _C172X_V, _prop_gains(_C172X_V, yaw=0.25),
              loop_airspeed_m_s=120 * KT_TO_M_S, accel_slow_m_s=80 * KT_TO_M_S),
-    Airframe("A4", "plane", "tune", "Douglas A-4 Skyhawk", 3000.0, 400 * KT_TO_M_S, _prop_gains(400 * KT_TO_M_S),
+    Airframe("A4", "plane", "tune", "Douglas A-4 Skyhawk", 3000.0, 400 * KT_TO_M_S,
+             _prop_gains(400 * KT_TO_M_S, yaw=0.25),
              pullup_n=5.0, pullup_pitch_deg=30.0, rollrev_bank_deg=60.0, rollrev_half_period_s=3.5,
              accel_slow_m_s=300 * KT_TO_M_S, manoeuvres=NO_LOOP_NO_TAKEOFF),
     Airframe("p51d", "plane", "tune", "North American P-51D Mustang (untrimmed: JSBSim cannot trim it)", 2000.0,
-             250 * KT_TO_M_S, _prop_gains(250 * KT_TO_M_S), accel_slow_m_s=200 * KT_TO_M_S, trim=False,
-             throttle0=0.9, settle_s=15.0, manoeuvres=("turn60", "rollrev", "accel", "turbulence")),
+             250 * KT_TO_M_S, _prop_gains(250 * KT_TO_M_S, yaw=0.25), accel_slow_m_s=200 * KT_TO_M_S, trim=False,
+             throttle0=0.9, settle_s=15.0, manoeuvres=NO_LOOP_NO_TAKEOFF),
     # ---- CHECK half ----
     Airframe("J3Cub", "plane", "check", "Piper J-3 Cub", 500.0, 65 * KT_TO_M_S, _prop_gains(65 * KT_TO_M_S),
              loop_n=3.0, loop_airspeed_m_s=80 * KT_TO_M_S, pullup_n=2.2, accel_slow_m_s=50 * KT_TO_M_S,
              v_rotate_m_s=20.0),
-    Airframe("c182", "plane", "check", "Cessna 182", 1000.0, 110 * KT_TO_M_S, _prop_gains(110 * KT_TO_M_S),
+    Airframe("c182", "plane", "check", "Cessna 182", 1000.0, 110 * KT_TO_M_S, _prop_gains(110 * KT_TO_M_S, yaw=0.25),
              loop_n=3.5, loop_airspeed_m_s=130 * KT_TO_M_S, accel_slow_m_s=85 * KT_TO_M_S,
              manoeuvres=PLANE_MANOEUVRES[:-1]),
     Airframe("t6texan2", "plane", "check", "Beechcraft T-6 Texan II, turboprop trainer", 2000.0, 200 * KT_TO_M_S,
-             _prop_gains(200 * KT_TO_M_S), loop_n=4.0, loop_airspeed_m_s=200 * KT_TO_M_S, pullup_n=4.0,
+             _prop_gains(200 * KT_TO_M_S, yaw=0.0), loop_n=4.0, loop_airspeed_m_s=200 * KT_TO_M_S, pullup_n=4.0,
              rollrev_bank_deg=60.0, accel_slow_m_s=150 * KT_TO_M_S, manoeuvres=PLANE_MANOEUVRES[:-1]),
-    Airframe("T38", "plane", "check", "Northrop T-38 Talon", 3000.0, 400 * KT_TO_M_S, _prop_gains(400 * KT_TO_M_S),
+    Airframe("T38", "plane", "check", "Northrop T-38 Talon", 3000.0, 400 * KT_TO_M_S,
+             _prop_gains(400 * KT_TO_M_S, yaw=0.25),
              pullup_n=5.0, pullup_pitch_deg=30.0, rollrev_bank_deg=60.0, rollrev_half_period_s=3.5,
              accel_slow_m_s=300 * KT_TO_M_S, manoeuvres=NO_LOOP_NO_TAKEOFF),
     Airframe("pc7", "plane", "check", "Pilatus PC-7, turboprop trainer (untrimmed: JSBSim cannot trim it)",
              2000.0, 180 * KT_TO_M_S, _prop_gains(180 * KT_TO_M_S), accel_slow_m_s=140 * KT_TO_M_S, trim=False,
              settle_s=15.0, manoeuvres=NO_LOOP_NO_TAKEOFF),
     Airframe("pa28", "plane", "check", "Piper PA-28 (untrimmed: JSBSim cannot trim it)", 1000.0, 100 * KT_TO_M_S,
-             _prop_gains(100 * KT_TO_M_S), accel_slow_m_s=75 * KT_TO_M_S, trim=False, throttle0=0.9, settle_s=15.0,
-             manoeuvres=("rollrev", "accel", "turbulence")),
+             _prop_gains(100 * KT_TO_M_S, yaw=0.25), accel_slow_m_s=75 * KT_TO_M_S, trim=False, throttle0=0.9,
+             settle_s=15.0, manoeuvres=NO_LOOP_NO_TAKEOFF),
     # ---- both, by seed ----
     Airframe("F450", "multicopter", "both", "DJI F450 quadcopter, 1.4 kg (motors driven by sim.multicopter)",
              100.0, 0.0, None, manoeuvres=MULTICOPTER_MANOEUVRES, trim=False, settle_s=3.0),

@@ -19,7 +19,7 @@ the manoeuvres listed for it. Measured, and why some are not flown:
 
 The TUNE / CHECK split is by airframe (fixed, documented in the README): tune on the TUNE half, report the
 CHECK half; a change that helps one and hurts the other is rejected. The F450 is the only multicopter, so
-it is in both halves: its first seed is TUNE, its second CHECK.
+it is in both halves with twice the seeds: even seed indices TUNE, odd CHECK.
 """
 
 from __future__ import annotations

@@ -7,12 +7,13 @@ estimator on the identical stream: gyrovert aided (GNSS velocity and airspeed), 
 x-io Fusion. Scores are tilt (inclination) errors against JSBSim's truth after a 5-s warm-up
 (:mod:`sim.scoring`).
 
-The run list is fixed (:func:`run_list`): every manoeuvre an airframe flies, two seeds each (``full``),
-or three short runs (``small``, for the test suite). Seeds come from the master seed and the run's id,
-so a run's numbers do not depend on which other runs are selected, on ``--jobs`` or on the order.
+The run list is fixed (:func:`run_list`): every manoeuvre an airframe flies, two seeds each (``full``;
+the quadcopter, in both halves, four), or three short runs (``small``, for the test suite). Seeds come
+from the master seed and the run's id, so a run's numbers do not depend on which other runs are
+selected, on ``--jobs`` or on the order.
 
 Split (fixed): a run's half is its airframe's (``tune``: c172x, f16, c172p, A4, p51d; ``check``: J3Cub,
-c182, t6texan2, T38, pc7, pa28); the F450 quadcopter's seed-0 runs are TUNE and its seed-1 runs CHECK.
+c182, t6texan2, T38, pc7, pa28); the F450 quadcopter's runs with an even seed index k are TUNE, odd CHECK.
 
 Regression rule (``--baseline``): a run regresses when, for gyrovert aided or unaided, its tilt RMSE
 exceeds ``baseline * (1 + rel) + abs_rmse`` or its tilt max exceeds ``baseline * (1 + rel) + abs_max``
@@ -89,7 +90,8 @@ def run_list(size: str = "full", split: str = "all", master_seed: int = 1, rate_
         runs = [RunSpec(a, m, k, SMALL_DURATION_S, rate_hz or 100.0, master_seed) for a, m, k in SMALL_RUNS]
     else:
         runs = [RunSpec(a.name, m, k, FULL_DURATION_S, rate_hz or 400.0, master_seed)
-                for a in AIRFRAMES.values() for m in a.manoeuvres for k in range(seeds)]
+                for a in AIRFRAMES.values() for m in a.manoeuvres
+                for k in range(seeds * (2 if a.split == "both" else 1))]
     return [r for r in runs if split == "all" or r.split == split]
 
 

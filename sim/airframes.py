@@ -4,11 +4,14 @@ Every entry was checked in jsbsim 1.3.3: it loads, JSBSim trims it (or, where it
 flies it level from the initial condition for ``settle_s`` before the record starts) and the pilot flies
 the manoeuvres listed for it. Measured, and why some are not flown:
 
-* ``pa28``, ``pc7``, ``p51d``: ``do_trim`` fails in level flight ("udot doesn't appear to be trimmable")
-  with the engines running (untrimmed, with the controls free, the p51d rolls past 130 deg in 5 s); they
-  start untrimmed and the pilot levels them off in 15 s. The pa28 does not hold 100 kt at full throttle
-  (it settles near 80 kt), pulls only 1.8 g and loses 180 m in the 60-degree turn; loops are not flown
-  on these three (the p51d's and the pc7's stall at the top, under 8 m/s).
+* ``pa28``, ``pc7``, ``p51d``: ``do_trim`` fails in level flight ("udot doesn't appear to be trimmable"),
+  also after the engines are started; they start untrimmed, their engines started with magnetos and
+  starter (``propulsion/set-running`` alone leaves the pc7's and the p51d's at 0 rpm), and the pilot levels
+  them off in 15 s. The pa28 cannot hold its speed: it loses 10-20 m/s over a run even at full throttle
+  (it pulls only 1.8 g and loses 180 m in the 60-degree turn), so its runs carry a slow deceleration; the
+  p51d settles near 158 m/s and needs a tenth of the c172x's rudder loop (a quarter oscillates at
+  15 m/s^2 of lateral specific force once its engine runs). Loops are not flown on these three (the
+  p51d's and the pc7's stall at the top, under 8 m/s).
 * ``f15``, ``f22``: neither the c172x loops scaled to their speed nor the f16's keep them in the air (they
   depart within seconds, rolling through 180 deg); ``c310`` does not trim either (not tried further).
 * Not flown where they fail: loops on the A4 and T38 (they leave the loop diving, inverted, before the
@@ -80,7 +83,8 @@ def _prop_gains(v_m_s: float, ref: Gains = GAINS["c172x"], v_ref_m_s: float = 10
     ``yaw`` scales the ball-centring rudder loop. Measured (RMS lateral specific force over 40 s): with the
     c172x's gains the c172p, c182, pa28, p51d, A4 and T38 oscillate in yaw at about 0.3 Hz (2.6-4.9 m/s^2
     in turbulence or in the 60-degree turn), the t6texan2 at up to 8.6 m/s^2; a quarter of the gain brings
-    them to 0.1-0.8 m/s^2, the t6texan2 needs none (0.65-0.75)."""
+    them to 0.1-0.8 m/s^2, the t6texan2 needs none (0.65-0.75), the p51d a tenth (0.15 in the turn, 1.8 in
+    turbulence)."""
     k = (v_ref_m_s / v_m_s) ** power
     return replace(ref, kp_roll=ref.kp_roll * k, ki_roll=ref.ki_roll * k, kp_pitch=ref.kp_pitch * k,
                    ki_pitch=ref.ki_pitch * k, k_ff_n=ref.k_ff_n * k, kp_yaw=ref.kp_yaw * yaw,
@@ -105,7 +109,7 @@ AIRFRAMES: dict[str, Airframe] = {a.name: a for a in (
              pullup_n=5.0, pullup_pitch_deg=30.0, rollrev_bank_deg=60.0, rollrev_half_period_s=3.5,
              accel_slow_m_s=300 * KT_TO_M_S, manoeuvres=NO_LOOP_NO_TAKEOFF),
     Airframe("p51d", "plane", "tune", "North American P-51D Mustang (untrimmed: JSBSim cannot trim it)", 2000.0,
-             250 * KT_TO_M_S, _prop_gains(250 * KT_TO_M_S, yaw=0.25), accel_slow_m_s=200 * KT_TO_M_S, trim=False,
+             250 * KT_TO_M_S, _prop_gains(250 * KT_TO_M_S, yaw=0.1), accel_slow_m_s=200 * KT_TO_M_S, trim=False,
              throttle0=0.9, settle_s=15.0, manoeuvres=NO_LOOP_NO_TAKEOFF),
     # ---- CHECK half ----
     Airframe("J3Cub", "plane", "check", "Piper J-3 Cub", 500.0, 65 * KT_TO_M_S, _prop_gains(65 * KT_TO_M_S),

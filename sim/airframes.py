@@ -6,7 +6,7 @@ the manoeuvres listed for it. Measured, and why some are not flown:
 
 * ``pa28``, ``pc7``, ``p51d``: ``do_trim`` fails in level flight ("udot doesn't appear to be trimmable"),
   also after the engines are started; they start untrimmed, their engines started with magnetos and
-  starter (``propulsion/set-running`` alone leaves the pc7's and the p51d's at 0 rpm), and the pilot levels
+  starter (``propulsion/set-running`` alone leaves the p51d's at 0 rpm), and the pilot levels
   them off in 15 s. The pa28 cannot hold its speed: it loses 10-20 m/s over a run even at full throttle
   (it pulls only 1.8 g and loses 180 m in the 60-degree turn), so its runs carry a slow deceleration; the
   p51d settles near 158 m/s and needs a tenth of the c172x's rudder loop (a quarter oscillates at

@@ -89,8 +89,9 @@ def fly_manoeuvre(airframe: Airframe, manoeuvre: str, duration_s: float, rate_hz
         state = ac.initialise(altitude_m=plan.altitude_m, airspeed_m_s=plan.airspeed_m_s, on_ground=plan.on_ground,
                               trim=airframe.trim)
     if not (airframe.trim or quad):
-        # ``propulsion/set-running`` leaves the p51d's and the pc7's engines dead (0 rpm, measured) when
-        # there is no trim: start them the way the cockpit does, magnetos on both and the starter engaged
+        # ``propulsion/set-running`` leaves the p51d's engine dead (0 rpm, measured) when there is no
+        # trim: start the engines the way the cockpit does, magnetos on both and the starter engaged
+        # (the pc7's turbine and the pa28's engine run either way: same numbers, measured)
         ac.set_property("propulsion/magneto_cmd", 3.0)
         ac.set_property("propulsion/starter_cmd", 1.0)
         ac.set_controls(aileron=0.0, elevator=0.0, rudder=0.0, throttle=airframe.throttle0)

@@ -7,17 +7,19 @@ estimator on the identical stream: gyrovert aided (GNSS velocity and airspeed), 
 x-io Fusion. Scores are tilt (inclination) errors against JSBSim's truth after a 5-s warm-up
 (:mod:`sim.scoring`).
 
-The run list is fixed (:func:`run_list`): every manoeuvre an airframe flies, two seeds each (``full``),
-or three short runs (``small``, for the test suite). Seeds come from the master seed and the run's id,
-so a run's numbers do not depend on which other runs are selected, on ``--jobs`` or on the order.
+The run list is fixed (:func:`run_list`): every manoeuvre an airframe flies, two seeds each (``full``;
+the quadcopter, in both halves, four), or three short runs (``small``, for the test suite). Seeds come
+from the master seed and the run's id, so a run's numbers do not depend on which other runs are
+selected, on ``--jobs`` or on the order.
 
-Split (fixed): a run's half is its airframe's (``tune``: c172x, f16, c172p, A4; ``check``: J3Cub, c182,
-t6texan2, T38); the F450 quadcopter's seed 0 runs are TUNE and seed 1 runs CHECK.
+Split (fixed): a run's half is its airframe's (``tune``: c172x, f16, c172p, A4, p51d; ``check``: J3Cub,
+c182, t6texan2, T38, pc7, pa28); the F450 quadcopter's runs with an even seed index k are TUNE, odd CHECK.
 
 Regression rule (``--baseline``): a run regresses when, for gyrovert aided or unaided, its tilt RMSE
 exceeds ``baseline * (1 + rel) + abs_rmse`` or its tilt max exceeds ``baseline * (1 + rel) + abs_max``
-(defaults: rel 10 %, abs 0.05 deg RMSE, 0.2 deg max), or when the run fails where the baseline's did
-not. Runs absent from the baseline are reported, not failed.
+(defaults: rel 10 %, abs 0.05 deg RMSE, 0.2 deg max), when it gives more non-finite attitudes than the
+baseline, when the estimator raises, or when the run fails to fly where the baseline's did not. Runs
+absent from the baseline are reported, not failed.
 """
 
 from __future__ import annotations
@@ -88,7 +90,8 @@ def run_list(size: str = "full", split: str = "all", master_seed: int = 1, rate_
         runs = [RunSpec(a, m, k, SMALL_DURATION_S, rate_hz or 100.0, master_seed) for a, m, k in SMALL_RUNS]
     else:
         runs = [RunSpec(a.name, m, k, FULL_DURATION_S, rate_hz or 400.0, master_seed)
-                for a in AIRFRAMES.values() for m in a.manoeuvres for k in range(seeds)]
+                for a in AIRFRAMES.values() for m in a.manoeuvres
+                for k in range(seeds * (2 if a.split == "both" else 1))]
     return [r for r in runs if split == "all" or r.split == split]
 
 
@@ -130,12 +133,35 @@ def _estimate(name: str, t, gyro, accel, streams) -> np.ndarray:
     return references.run_reference(name, t, gyro, accel)
 
 
-def run_one(spec: RunSpec) -> dict:
-    """Fly, measure, estimate, score one run; a failure is recorded in the result (``error``), never raised."""
+def parse_sensor_overrides(items: list[str]) -> dict:
+    """``["gnss_latency_s=0", "imu_gaps="]`` -> ``{"gnss_latency_s": 0.0, "imu_gaps": ()}`` (an ablation:
+    every run keeps its other drawn conditions). Spans are ``start:length`` separated by ``;``."""
+    fields = {f for f in SensorSpec.__dataclass_fields__}
+    out: dict = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or key not in fields:
+            raise ValueError(f"--set expects FIELD=VALUE with FIELD one of {', '.join(sorted(fields))}, got {item!r}")
+        if key in ("imu_gaps", "gnss_dropouts"):
+            out[key] = tuple(tuple(float(x) for x in span.split(":")) for span in value.split(";") if span)
+        elif key == "has_airspeed":
+            out[key] = value.lower() in ("1", "true", "yes")
+        else:
+            out[key] = float(value)
+    return out
+
+
+def run_one(spec: RunSpec, sensor_overrides: dict | None = None) -> dict:
+    """Fly, measure, estimate, score one run; a failure is recorded in the result (``error``), never raised.
+
+    ``sensor_overrides`` replaces fields of the drawn :class:`SensorSpec` (after the draw, so nothing else
+    of the run changes): what-if runs, e.g. GNSS without latency."""
     t_start = time.perf_counter()
     airframe = AIRFRAMES[spec.airframe]
     rng = np.random.default_rng(spec.seed)
     imu_name, overrides, sensors = draw_spec(rng, airframe, spec.duration_s)
+    if sensor_overrides:
+        sensors = replace(sensors, **sensor_overrides)
     out: dict = {"id": spec.run_id, "split": spec.split, "airframe": spec.airframe, "manoeuvre": spec.manoeuvre,
                  "k": spec.k, "seed": spec.seed, "duration_s": spec.duration_s, "rate_hz": spec.rate_hz,
                  "imu": imu_name, "imu_overrides": overrides, "sensors": sensors.as_dict(), "scores": {},
@@ -156,16 +182,22 @@ def run_one(spec: RunSpec) -> dict:
                 "gnss_fixes": streams.gnss_fixes, "airspeed_readings": streams.airspeed_readings,
                 "load_factor_min": n_lo, "load_factor_max": n_hi, "manoeuvre_window_s": list(window),
                 "accel_bias_floor_deg": bias_floor_deg(imu.accel_bias_m_s2)})
+    out["estimator_errors"] = {}
     for name in ESTIMATORS:
         try:
             q = _estimate(name, imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, streams)
         except references.UnavailableError as exc:
             out["unavailable"][name] = str(exc)
             continue
+        except Exception as exc:  # an estimator that raises has no score: --baseline counts it a regression
+            out["estimator_errors"][name] = f"{type(exc).__name__}: {exc}"
+            continue
         s = score(imu.t_s, q, q_true, window)
         out["scores"][name] = {"tilt_rmse_deg": s["tilt_rmse_run_deg"], "tilt_max_deg": s["tilt_max_run_deg"],
                                "tilt_rmse_manoeuvre_deg": s["tilt_rmse_manoeuvre_deg"],
-                               "tilt_max_manoeuvre_deg": s["tilt_max_manoeuvre_deg"], "recovery_s": s["recovery_s"]}
+                               "tilt_max_manoeuvre_deg": s["tilt_max_manoeuvre_deg"], "recovery_s": s["recovery_s"],
+                               # the scores skip non-finite samples; these are counted, and fail --baseline
+                               "nonfinite_samples": int((~np.isfinite(q).all(axis=1)).sum())}
     out["wall_s"] = time.perf_counter() - t_start
     return out
 
@@ -175,7 +207,8 @@ def meets_target(result: dict) -> bool | None:
     s = result["scores"].get("gyrovert_aided")
     if s is None:
         return None
-    return bool(s["tilt_rmse_deg"] < TARGET_RMSE_DEG and s["tilt_max_deg"] < TARGET_MAX_DEG)
+    return bool(s["tilt_rmse_deg"] < TARGET_RMSE_DEG and s["tilt_max_deg"] < TARGET_MAX_DEG
+                and not s.get("nonfinite_samples"))
 
 
 # ---- baseline ---------------------------------------------------------------------------------------
@@ -217,8 +250,12 @@ def compare(results: list[dict], baseline: list[dict], margins: Margins = Margin
             if old is None:
                 continue
             if new is None:
-                reasons.append(f"{est} did not run")
+                why = r.get("estimator_errors", {}).get(est) or r.get("unavailable", {}).get(est, "")
+                reasons.append(f"{est} did not run{f' ({why})' if why else ''}")
                 continue
+            if new.get("nonfinite_samples", 0) > old.get("nonfinite_samples", 0):
+                reasons.append(f"{est} gave {new['nonfinite_samples']} non-finite attitudes "
+                               f"(baseline {old.get('nonfinite_samples', 0)})")
             for key, absolute in (("tilt_rmse_deg", margins.abs_rmse_deg), ("tilt_max_deg", margins.abs_max_deg)):
                 if _worse(new[key], old[key], margins.rel, absolute):
                     reasons.append(f"{est} {key} {new[key]:.3f} > baseline {old[key]:.3f} "

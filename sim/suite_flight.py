@@ -7,8 +7,10 @@ acts at every JSBSim step (at least 100 Hz for planes, 400 Hz for the quadcopter
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Callable
+import os
+from collections.abc import Callable, Iterator
 
 import numpy as np
 
@@ -27,7 +29,8 @@ __all__ = ["fly_manoeuvre", "PlanePilot"]
 
 
 class PlanePilot:
-    """:class:`sim.autopilot.Autopilot`, plus the loop: elevator PI on the load factor, aileron holding p = 0."""
+    """:class:`sim.autopilot.Autopilot`, plus the loop: elevator PI on the load factor, aileron keeping the
+    wings level in the loop's plane."""
 
     def __init__(self, airframe: Airframe, dt_s: float, throttle0: float) -> None:
         self.ap = Autopilot(airframe.name, dt_s, throttle0, gains=airframe.gains)
@@ -41,12 +44,34 @@ class PlanePilot:
             e_n = c.load_factor - s.load_factor
             self._i_n = min(max(self._i_n + 0.3 * g.kp_pitch * e_n * self.dt_s, -1.0), 1.0)
             elevator = -min(max(0.1 * g.kp_pitch * e_n + self._i_n, -1.0), 1.0)
-            aileron = min(max(-g.kp_roll * s.rates_rad_s[0], -1.0), 1.0)
+            # wings level in the loop's plane: drive the body y axis's down component, sin(phi) cos(theta),
+            # to zero along its gradient in roll (valid upright, inverted and through the vertical)
+            y_down = math.sin(s.roll_rad) * math.cos(s.pitch_rad)
+            p_cmd = -2.0 * y_down * math.cos(s.roll_rad) * math.cos(s.pitch_rad)
+            aileron = min(max(g.kp_roll * (p_cmd - s.rates_rad_s[0]), -1.0), 1.0)
         else:
             self._i_n = -elevator
         ac.set_controls(aileron=aileron, elevator=elevator, rudder=rudder, throttle=throttle)
         if c.on_ground:
             ac.set_steering(rudder)
+
+
+@contextlib.contextmanager
+def _quiet_stdout() -> Iterator[None]:
+    """JSBSim's C++ loader prints to file descriptor 1 whatever its debug level (the F450: "INCOMPATIBLE
+    CFG FILE", "Failed to tie property ..."; the p51d: "already defined"); keep the suite's table clean."""
+    try:
+        saved = os.dup(1)
+    except OSError:  # no stdout at all
+        yield
+        return
+    try:
+        with open(os.devnull, "wb") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
 
 
 def fly_manoeuvre(airframe: Airframe, manoeuvre: str, duration_s: float, rate_hz: float = 400.0,
@@ -59,16 +84,25 @@ def fly_manoeuvre(airframe: Airframe, manoeuvre: str, duration_s: float, rate_hz
     substeps = max(1, math.ceil((400.0 if quad else 100.0) / rate_hz))
     period = 1.0 / rate_hz
     dt = period / substeps
-    ac = JsbsimAircraft(airframe.name, dt)
-    state = ac.initialise(altitude_m=plan.altitude_m, airspeed_m_s=plan.airspeed_m_s, on_ground=plan.on_ground,
-                          trim=not quad)
+    with _quiet_stdout():
+        ac = JsbsimAircraft(airframe.name, dt)
+        state = ac.initialise(altitude_m=plan.altitude_m, airspeed_m_s=plan.airspeed_m_s, on_ground=plan.on_ground,
+                              trim=airframe.trim)
+    if not (airframe.trim or quad):
+        # ``propulsion/set-running`` leaves the p51d's engine dead (0 rpm, measured) when there is no
+        # trim: start the engines the way the cockpit does, magnetos on both and the starter engaged
+        # (the pc7's turbine and the pa28's engine run either way: same numbers, measured)
+        ac.set_property("propulsion/magneto_cmd", 3.0)
+        ac.set_property("propulsion/starter_cmd", 1.0)
+        ac.set_controls(aileron=0.0, elevator=0.0, rudder=0.0, throttle=airframe.throttle0)
     pilot = QuadPilot(dt) if quad else PlanePilot(airframe, dt, ac.throttle)
     # settle before the record starts: the quadcopter spins its motors up from the initial condition,
-    # the planes fly off the trim's transient
+    # the planes fly off the trim's transient (or, untrimmed, to level flight)
     first = plan.phases[0]
     ac.set_turbulence(0, 0.0)
-    for _ in range(int(round((3.0 if quad else 1.0) / dt))):
-        cmd = first.command(state, PhaseContext(entry=state, start=state, t_in_phase_s=0.0))
+    initial = PhaseContext(entry=state, start=state, t_in_phase_s=0.0)
+    for _ in range(int(round(airframe.settle_s / dt))):
+        cmd = first.command(state, initial)
         pilot.act(ac, state, cmd)
         state = ac.step()
     start = state

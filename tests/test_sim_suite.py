@@ -103,6 +103,12 @@ def test_compare_margins_are_the_documented_ones():
     assert compare(run(1.0, 2.401), base)["x"]
     assert compare(run(float("nan"), 2.0), base)["x"]  # NaN is a regression, not a pass
     assert compare(run(1.2, 2.0), base, Margins(rel=0.0, abs_rmse_deg=0.25))["x"] == []
+    nonfinite = run(1.0, 2.0)
+    nonfinite[0]["scores"]["gyrovert_aided"]["nonfinite_samples"] = 3  # scores skip them: counted instead
+    assert "non-finite" in compare(nonfinite, base)["x"][0]
+    raised = [{"id": "x", "scores": {}, "estimator_errors": {"gyrovert_aided": "ValueError: boom"}}]
+    assert compare(raised, base)["x"] == ["gyrovert_aided did not run (ValueError: boom)"]
+    assert compare([{"id": "y", "scores": {}}], base) == {"_new": ["y"], "_missing": ["x"]}
     with pytest.raises(ValueError, match="margin rel"):
         Margins(rel=-1.0)
 
@@ -119,8 +125,8 @@ def test_split_is_fixed_and_halves_partition_the_full_list():
     tune, check = run_list("full", "tune"), run_list("full", "check")
     assert {r.run_id for r in tune} | {r.run_id for r in check} == {r.run_id for r in full}
     assert not {r.run_id for r in tune} & {r.run_id for r in check}
-    assert {r.airframe for r in tune if r.airframe != "F450"} == {"c172x", "f16", "c172p", "A4"}
-    assert {r.airframe for r in check if r.airframe != "F450"} == {"J3Cub", "c182", "t6texan2", "T38"}
+    assert {r.airframe for r in tune if r.airframe != "F450"} == {"c172x", "f16", "c172p", "A4", "p51d"}
+    assert {r.airframe for r in check if r.airframe != "F450"} == {"J3Cub", "c182", "t6texan2", "T38", "pc7", "pa28"}
     assert len({r.airframe for r in full}) >= 8 and len(AIRFRAMES) >= 8
     # a run's seed depends on its id and the master seed only
     assert {r.run_id: r.seed for r in tune}.items() <= {r.run_id: r.seed for r in full}.items()

@@ -176,6 +176,18 @@ class ComplementaryFilter:
             raise ValueError(f"state must be a FilterState, got {type(value).__name__}")
         self._s = self._array(state_to_vector(value, self._coef))
 
+    def checkpoint(self) -> object:
+        """A copy of the whole state (one small array copy) for :meth:`rollback`.
+
+        Why: a live caller that learns only after a sample that an aiding value belonged to it (the
+        autopilot sends the IMU sample first) rolls back and runs that sample again with the aiding,
+        so the state is the one the batch form gives with the aiding at that sample."""
+        return self._s.copy()
+
+    def rollback(self, checkpoint: object) -> None:
+        """Return to the state saved by :meth:`checkpoint` (of this filter)."""
+        self._s = self._array(checkpoint)
+
     def update(self, t_s: float, gyro_rad_s, accel_m_s2, *, airspeed_m_s: float | None = None,
                vel_ned_m_s=None) -> Attitude:
         """One sample: time in s (sensor clock), gyro in rad/s and specific force in m/s^2, body FRD.

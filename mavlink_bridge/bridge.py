@@ -7,10 +7,25 @@ datagrams: heartbeat at 1 Hz, stream requests, diagnostics, the status line.
 
 Who is the autopilot: the first heartbeat from a component that is an autopilot (``autopilot`` field
 not ``MAV_AUTOPILOT_INVALID``, not a ground station or companion), or the one given with
-``autopilot_sysid`` / ``autopilot_compid``. Its system and component ids are kept for the life of
-the process; over UDP its address too, until it has been silent for ``link_timeout_s`` (so a
-restarted autopilot on a new port is found again). Everything else is ignored and counted: that is
-the source filter. With signing required, unsigned and badly signed input never gets that far.
+``autopilot_sysid`` / ``autopilot_compid``. Its ``autopilot`` field picks the unit profile and IMU
+message (ArduPilot RAW_IMU, PX4 HIGHRES_IMU, anything else the generic profile) unless
+``--autopilot`` forces one; when that message does not arrive but another IMU message does, the
+bridge reads the one that arrives, whatever the acknowledgements said. Its system and component ids
+are kept for the life of the process; over UDP its address too, until it has been silent for longer
+than ``max_gap_s`` (after which the estimator re-initialises anyway) and a heartbeat with the same ids
+comes from a new address: a restarted autopilot, or a second flight from a new port, is taken at its
+first heartbeat and its streams are requested again. Everything else is ignored and counted: that is
+the source filter (other ids are never accepted). With signing required, unsigned and badly signed
+input never gets that far.
+
+Aiding goes with the IMU sample it belongs to: a ``GLOBAL_POSITION_INT`` with the first sample at or
+after its ``time_boot_ms`` (as :func:`mavlink_bridge.logs.common.place_aiding` does offline), a
+``VFR_HUD`` (no time field) with the latest sample. The autopilot sends them after that sample, so the
+filter is rolled back one sample and runs it again with the value (the attitude already sent for it
+stays as sent); the state is then the one ``gyrovert replay`` computes from the same samples.
+
+Lost samples are counted from the MAVLink sequence numbers of the autopilot's messages and the steps
+actually received (:mod:`mavlink_bridge.timebase`), not from the rate asked for.
 
 Bad input is counted and skipped, never raised: bad frames, bad CRCs and signatures (pymavlink's
 ``BAD_DATA``), samples with non-finite or implausible values, timestamps that repeat or go back.
@@ -27,12 +42,12 @@ import time
 import traceback
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from pathlib import Path
 
 from estimator import ComplementaryFilter, FilterParams, ImuSample, Status
 
-from . import decode, encode
+from . import decode, encode, link_budget
 from .bridge_options import BridgeOptions
 from .connection import open_link
 from .logfmt import event
@@ -49,6 +64,13 @@ PLAUSIBLE_ACCEL_M_S2 = 400.0
 """An accelerometer reading above this norm (about 40 g) is garbage."""
 
 _FLOAT32_MAX = 3.4e38
+IMU_SWITCH_AFTER_S = 2.0
+"""The IMU message being read has not arrived for this long since it was asked for (or last arrived)
+while another IMU message did: read the other one (long enough for a stream request's round trip and
+the autopilot's 1-Hz defaults, short against a flight)."""
+_IMU_PREFERENCE = {"HIGHRES_IMU": 3, "SCALED_IMU": 2, "SCALED_IMU2": 2, "SCALED_IMU3": 2, "RAW_IMU": 1}
+"""Which IMU message to fall back to: float SI first, then the spec's milli-units, then RAW_IMU (whose
+scale the spec leaves to the autopilot)."""
 _NON_AUTOPILOT_TYPES = {mavlink.MAV_TYPE_GCS, mavlink.MAV_TYPE_ONBOARD_CONTROLLER, mavlink.MAV_TYPE_GIMBAL,
                         mavlink.MAV_TYPE_ADSB, mavlink.MAV_TYPE_CAMERA}
 
@@ -62,15 +84,26 @@ class Bridge:
         self.params = params
         self.log = log
         self.now = clock
-        self.profile = opts.profile
-        self.imu_name = opts.imu_message_name
+        # "auto": the profile comes with the autopilot's heartbeat (_maybe_lock_autopilot)
+        self.profile = opts.profile_for(opts.autopilot) if opts.autopilot != "auto" else None
+        self.imu_name = opts.imu_message or (self.profile.imu_message if self.profile else "")
         self.link = open_link(opts.connect, opts.baud)
+        self.baud = opts.baud if getattr(self.link, "kind", "") == "serial" else None
         self.mav = new_parser(src_system=opts.autopilot_sysid or 1, src_component=COMP_ID_ONBOARD_COMPUTER)
         self.signing = signing
         enable_signing(self.mav, signing)
+        t_warm = time.perf_counter()
         self.filter = ComplementaryFilter(params)
-        self.filter.update(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, -9.80665))  # load / compile the kernel now, not
-        self.filter.reset()  # on the autopilot's first sample
+        # load / compile the kernel now, not on the autopilot's first sample: nothing is sent (no heartbeat:
+        # "ready") before this is done
+        self.filter.rollback(self.filter.checkpoint())
+        self.filter.update(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, -9.80665), airspeed_m_s=20.0, vel_ned_m_s=(1.0, 0, 0))
+        self.filter.reset()
+        self.warmup_s = time.perf_counter() - t_warm
+        self.attitude_rate_hz = opts.attitude_rate_hz
+        if self.baud:
+            self.attitude_rate_hz = link_budget.fit_attitude_rate_hz(
+                opts.attitude_rate_hz, self.baud, opts.imu_rate_hz, opts.diagnostics_rate_hz, bool(signing.key))
         self.clock = SampleClock(params.max_gap_s)
         self.streams = StreamRequester()
         self.count: Counter[str] = Counter()
@@ -83,6 +116,15 @@ class Bridge:
         # wants each measurement at the sample it belongs to, NaN / None at the others)
         self.airspeed_new: float | None = None
         self.vel_ned_new: tuple[float, float, float] | None = None
+        # the last sample run and the filter's state before it: an aiding value that belongs to that sample
+        # but arrives after it is applied by running the sample again (see the module docstring)
+        self._last_sample: ImuSample | None = None
+        self._last_sample_boot_ms = 0
+        self._last_sample_wall = -math.inf
+        self._before_last_sample: object = None
+        self._seq_last: int | None = None  # the autopilot's last MAVLink sequence number
+        self._seq_missed = 0  # its messages missing since the last IMU sample
+        self._wanted_imu_at = -math.inf  # when the IMU message being read last arrived (or was asked for)
         self.last_att = None
         self.last_att_boot_ms = 0
         self.last_out_t_s = -math.inf
@@ -103,8 +145,13 @@ class Bridge:
     # ------------------------------------------------------------------ loop
     def run(self, should_stop: Callable[[], bool]) -> int:
         event(self.log, logging.INFO, "start", connect=self.opts.connect, autopilot=self.opts.autopilot,
-              imu=f"{self.imu_name}[{self.opts.imu_id}]", tau_s=self.params.resolved_tau_s,
-              signing=("required" if self.signing.require else "on") if self.signing.key else "off")
+              imu=f"{self.imu_name or 'from the heartbeat'}[{self.opts.imu_id}]", tau_s=self.params.resolved_tau_s,
+              signing=("required" if self.signing.require else "on") if self.signing.key else "off",
+              kernel=self.filter.backend, warmup_s=round(self.warmup_s, 3), ready=True)
+        if self.baud and self.attitude_rate_hz != self.opts.attitude_rate_hz:
+            event(self.log, logging.WARNING, "attitude_rate_capped_for_link", baud=self.baud,
+                  asked_hz=self.opts.attitude_rate_hz or "every sample", sending_hz=self.attitude_rate_hz,
+                  hint="a faster baud rate, or a lower --attitude-rate-hz")
         deadline = self._t0 + self.opts.duration_s if self.opts.duration_s else math.inf
         # Everything allocated so far (numpy, pymavlink's message tables: ~10^5 objects) lives for the
         # whole run: move it out of the garbage collector's sight, so that a full collection does not
@@ -170,11 +217,15 @@ class Bridge:
             self.count["foreign_imu" if kind in decode.IMU_MESSAGES else "foreign_messages"] += 1
             return
         self.autopilot_last_seen = now
+        self._track_sequence(msg.get_seq())
         if self.autopilot_lost:
             self.autopilot_lost = False
             event(self.log, logging.INFO, "autopilot_back", sysid=src[0], compid=src[1])
         if kind in decode.IMU_MESSAGES:
             if kind == self.imu_name and decode.imu_instance(msg) == self.opts.imu_id:
+                self._wanted_imu_at = now
+                if self._other_imu:
+                    self._other_imu.clear()
                 self.on_imu(msg, now)
             else:
                 self.count["other_imu"] += 1
@@ -194,22 +245,45 @@ class Bridge:
         elif kind == "VFR_HUD":
             v = decode.decode_airspeed(msg)
             if v is not None:
-                self.airspeed_new = v
                 self.count["airspeed_received"] += 1
+                self._on_aiding(now, airspeed=v)
         elif kind == "GLOBAL_POSITION_INT":
-            self.vel_ned_new = decode.decode_velocity_ned(msg)
             self.count["velocity_received"] += 1
+            self._on_aiding(now, vel=decode.decode_velocity_ned(msg), boot_ms=int(msg.time_boot_ms))
         elif kind == "SYSTEM_TIME":
             if int(msg.time_unix_usec) > 0:
                 self.unix_minus_boot_us = int(msg.time_unix_usec) - int(msg.time_boot_ms) * 1000
 
+    def _track_sequence(self, seq: int) -> None:
+        """Count the autopilot's messages that went missing (MAVLink sequence numbers, modulo 256)."""
+        last = self._seq_last
+        if last is None:
+            self._seq_last = seq
+            return
+        step = (seq - last) % 256
+        if step == 0 or (last - seq) % 256 <= 8:
+            return  # a duplicate, or one that arrived after a later one (reordered): nothing new is missing
+        if step <= 128:
+            self._seq_missed += step - 1
+        self._seq_last = seq  # (a jump back by more than 8: a sender that restarted its count)
+
+    def _takeover_silence_s(self) -> float:
+        """How long the locked address must have been silent for a new one with the same ids to take its
+        place: the gap after which the estimator re-initialises anyway (max_gap_s), so that nothing the
+        old sender could still add is lost, and never longer than link_timeout_s."""
+        return min(self.params.max_gap_s, self.opts.link_timeout_s)
+
     def _maybe_lock_autopilot(self, msg, src: tuple[int, int], addr: object, now: float) -> None:
         if self.autopilot is not None:
+            silent_s = now - self.autopilot_last_seen
             if (src == self.autopilot and self.link.datagram and addr != self.autopilot_addr
-                    and now - self.autopilot_last_seen > self.opts.link_timeout_s):
-                self.autopilot_addr = addr  # the autopilot came back from a new address
+                    and silent_s > self._takeover_silence_s()):
+                # a restarted autopilot, or a new sender with the same ids, after the old one went silent
+                self.autopilot_addr = addr
                 self.link.lock_peer(addr)
-                event(self.log, logging.WARNING, "autopilot_address_changed", address=addr)
+                event(self.log, logging.WARNING, "autopilot_address_changed", address=addr,
+                      old_silent_s=round(silent_s, 3), action="requesting the streams again")
+                self._new_sender(msg, now)
             return
         if int(msg.autopilot) == mavlink.MAV_AUTOPILOT_INVALID or int(msg.type) in _NON_AUTOPILOT_TYPES:
             return
@@ -225,15 +299,68 @@ class Bridge:
         self.link.lock_peer(addr)
         self.mav.srcSystem = src[0]
         event(self.log, logging.INFO, "autopilot_found", sysid=src[0], compid=src[1],
-              mav_type=int(msg.type), address=addr)
+              mav_type=int(msg.type), autopilot_field=int(msg.autopilot), address=addr)
+        self._new_sender(msg, now)
+
+    def _new_sender(self, msg, now: float) -> None:
+        """A (new) autopilot behind the locked ids: its profile, its streams, a heartbeat at once."""
+        if self.opts.autopilot == "auto":
+            name = decode.profile_name_for_heartbeat(int(msg.autopilot))
+            if self.profile is None or self.profile.name.split("+")[0] != name:
+                self.profile = self.opts.profile_for(name)
+                if not self.opts.imu_message:
+                    self.imu_name = self.profile.imu_message
+                event(self.log, logging.INFO, "profile", autopilot=name, source="heartbeat",
+                      imu=self.imu_name, hint="--autopilot to force one")
+        self._seq_last = None
+        self._seq_missed = 0
+        self._last_sample = None
+        self._next_heartbeat = now  # answer at once: the other side may be waiting for it (vfc --run-bridge)
         self.request_streams()
 
     def request_streams(self) -> None:
-        self.streams.request(self.imu_name, self.opts.imu_rate_hz, step_down=True)
+        self._wanted_imu_at = max(self._wanted_imu_at, self.now())
+        self.streams.request(self.imu_name, self._imu_rate_to_ask(), step_down=True)
         if self.opts.aiding_rate_hz > 0:
             self.streams.request("VFR_HUD", self.opts.aiding_rate_hz, step_down=True)
             self.streams.request("GLOBAL_POSITION_INT", self.opts.aiding_rate_hz, step_down=True)
         self._rate_low_windows = 0
+
+    def _imu_rate_to_ask(self) -> float:
+        """The IMU rate to request: --imu-rate-hz, or what fits a serial link's baud rate (said once)."""
+        rate = self.opts.imu_rate_hz
+        if self.baud:
+            fit = link_budget.fit_imu_rate_hz(rate, self.baud, self.imu_name, self.opts.aiding_rate_hz,
+                                              bool(self.signing.key))
+            if fit < rate and self.count["imu_rate_capped_for_link"] == 0:
+                event(self.log, logging.WARNING, "imu_rate_capped_for_link", baud=self.baud, message=self.imu_name,
+                      asked_hz=rate, requesting_hz=fit, hint="a faster baud rate (SERIALn_BAUD / MAV_n_...)")
+            if fit < rate:
+                self.count["imu_rate_capped_for_link"] += 1
+            rate = fit
+        return rate
+
+    def _on_aiding(self, now: float, *, airspeed: float | None = None,
+                   vel: tuple[float, float, float] | None = None, boot_ms: int | None = None) -> None:
+        """Give an aiding value to the sample it belongs to (see the module docstring)."""
+        last = self._last_sample
+        belongs_to_last = (last is not None and now - self._last_sample_wall < 0.25
+                           and (boot_ms is None or boot_ms <= self._last_sample_boot_ms
+                                or (self.clock.counts.unix_time and self.unix_minus_boot_us is None)))
+        if not belongs_to_last:
+            if airspeed is not None:
+                self.airspeed_new = airspeed
+            if vel is not None:
+                self.vel_ned_new = vel
+            return
+        sample = replace(last, airspeed_m_s=airspeed if airspeed is not None else last.airspeed_m_s,
+                         vel_ned_m_s=vel if vel is not None else last.vel_ned_m_s)
+        self.filter.rollback(self._before_last_sample)
+        att = self.filter.update_sample(sample)
+        self._last_sample = sample
+        self.count["aiding_rerun"] += 1
+        if att.diagnostics.status & Status.INITIALISED:
+            self.last_att = att
 
     def on_imu(self, msg, now: float) -> None:
         c = self.count
@@ -241,7 +368,8 @@ class Bridge:
         r = decode.decode_imu(msg, self.profile)
         if r is None:
             return
-        verdict = self.clock.classify(r.time_us)
+        verdict = self.clock.classify(r.time_us, self._seq_missed)
+        self._seq_missed = 0
         if verdict in (ClockVerdict.DUPLICATE, ClockVerdict.OUT_OF_ORDER):
             return
         if verdict == ClockVerdict.REBOOT:
@@ -272,7 +400,12 @@ class Bridge:
         t_s = self.clock.seconds(r.time_us)
         airspeed, vel = self.airspeed_new, self.vel_ned_new
         self.airspeed_new = self.vel_ned_new = None
-        att = self.filter.update_sample(ImuSample(t_s, gyro, accel, airspeed_m_s=airspeed, vel_ned_m_s=vel))
+        sample = ImuSample(t_s, gyro, accel, airspeed_m_s=airspeed, vel_ned_m_s=vel)
+        self._before_last_sample = self.filter.checkpoint()
+        att = self.filter.update_sample(sample)
+        self._last_sample = sample
+        self._last_sample_wall = now
+        self._last_sample_boot_ms = self._boot_ms(r.time_us, t_s, count=False)
         st = att.diagnostics.status
         if st & Status.RESET:
             c["estimator_resets"] += 1
@@ -285,7 +418,7 @@ class Bridge:
         self.last_att_boot_ms = self._boot_ms(r.time_us, t_s)
         # output on a grid of sensor time, each tick taking the sample nearest to it (jittered IMU times
         # must not make a 50 Hz output drift down to 46 Hz)
-        period = 1.0 / self.opts.attitude_rate_hz if self.opts.attitude_rate_hz else 0.0
+        period = 1.0 / self.attitude_rate_hz if self.attitude_rate_hz else 0.0
         half_sample = 0.5 * self.clock.counts.nominal_period_s if period else 0.0
         if not math.isfinite(half_sample):
             half_sample = 0.0
@@ -296,13 +429,14 @@ class Bridge:
                 self.next_out_t_s = t_s + period  # first sample, after a gap or a reboot
             self.last_out_t_s = t_s
 
-    def _boot_ms(self, time_us: int, t_s: float) -> int:
+    def _boot_ms(self, time_us: int, t_s: float, count: bool = True) -> int:
         """The autopilot's boot time of a sample, in ms, for the outgoing messages."""
         if not self.clock.counts.unix_time:
             return (time_us + 500) // 1000
         if self.unix_minus_boot_us is not None:
             return max((time_us - self.unix_minus_boot_us + 500) // 1000, 0)
-        self.count["unstamped_attitude"] += 1  # Unix-time IMU and no SYSTEM_TIME yet: time since first sample
+        if count:
+            self.count["unstamped_attitude"] += 1  # Unix-time IMU and no SYSTEM_TIME yet: time since first sample
         return int(t_s * 1000.0)
 
     # ------------------------------------------------------------------ output
@@ -320,11 +454,19 @@ class Bridge:
 
     def periodic(self, now: float) -> None:
         o = self.opts
-        if now >= self._next_heartbeat:
+        for name, fields in self.link.maintain(now):  # a serial device that went away, or came back
+            event(self.log, logging.INFO if name == "serial_reopened" else logging.WARNING, name, **fields)
+            if name == "serial_reopened":
+                self._seq_last = None
+                self._next_heartbeat = now
+                if self.autopilot is not None:
+                    event(self.log, logging.INFO, "streams_requested_again", reason="serial device reopened")
+                    self.request_streams()
+        if now >= self._next_heartbeat and (self.autopilot is not None or self.link.peer is not None
+                                            or not self.link.datagram):
             self._next_heartbeat = now + 1.0
-            if self.autopilot is not None or self.link.peer is not None or not self.link.datagram:
-                self.link.send(encode.encode_heartbeat(self.mav, active=self.last_att is not None))
-                self.count["heartbeats_sent"] += 1
+            self.link.send(encode.encode_heartbeat(self.mav, active=self.last_att is not None))
+            self.count["heartbeats_sent"] += 1
         if self.autopilot is not None:
             due = self.streams.due(now)
             if due is not None:
@@ -353,16 +495,16 @@ class Bridge:
         self.imu_rate_hz = (n - n_prev) / max(now - t_prev, 1e-9)
         self._rate_window = (now, n)
         self._next_rate_check = now + 1.0
-        st = self.streams.streams.get(getattr(mavlink, f"MAVLINK_MSG_ID_{self.imu_name}"))
+        st = self._imu_stream()
         if st is None or not self.streams.idle or self.autopilot_lost:
             return
-        if (not self.opts.imu_message and self.count["imu_used"] == 0 and st.result != "accepted"
-                and self._rate_low_windows >= 2 and self._other_imu):
-            # The profile's message does not come (an autopilot that denies or ignores it) but another IMU
-            # message does: read that one instead (each message's units are known) and say so.
+        if not self.opts.imu_message and now - self._wanted_imu_at >= IMU_SWITCH_AFTER_S and self._other_imu:
+            # The message being read does not come (an autopilot that denies it, ignores it, or acknowledges
+            # it and sends something else) but another IMU message does: read that one instead (each
+            # message's units are known) and say so. What arrives decides, not what was acknowledged.
             wanted = [k for k in self._other_imu if k[1] == self.opts.imu_id]
             if wanted:
-                kind = max(wanted, key=lambda k: (k[0] == "HIGHRES_IMU", self._other_imu[k]))[0]
+                kind = max(wanted, key=lambda k: (_IMU_PREFERENCE.get(k[0], 0), self._other_imu[k]))[0]
                 event(self.log, logging.WARNING, "imu_message_switched", asked=self.imu_name, result=st.result,
                       now_reading=kind, imu_id=self.opts.imu_id, hint="--imu-message to choose")
                 self.imu_name = kind
@@ -383,17 +525,28 @@ class Bridge:
             self._rate_retry_after = 3
 
     # ------------------------------------------------------------------ reporting
+    def _imu_stream(self):
+        """The stream request state of the IMU message being read (None before there is one)."""
+        if not self.imu_name:
+            return None
+        return self.streams.streams.get(getattr(mavlink, f"MAVLINK_MSG_ID_{self.imu_name}"))
+
     def stats(self) -> dict:
         cc = self.clock.counts
         mean_dt, jitter = self._jitter
-        imu_stream = self.streams.streams.get(getattr(mavlink, f"MAVLINK_MSG_ID_{self.imu_name}"))
+        imu_stream = self._imu_stream()
         sig = signing_counts(self.mav)
         rejected = self.count["rejected_signature"]
         out = {
             "uptime_s": self.now() - self._t0,
             "autopilot": list(self.autopilot) if self.autopilot else None,
             "autopilot_address": list(self.autopilot_addr) if isinstance(self.autopilot_addr, tuple) else None,
-            "imu_message": self.imu_name,
+            "imu_message": self.imu_name or None,
+            "profile": self.profile.name if self.profile else None,
+            "link": {"kind": getattr(self.link, "kind", "?"), "baud": self.baud,
+                     "attitude_rate_hz": self.attitude_rate_hz,
+                     "reopened": getattr(self.link, "reopened", 0),
+                     "writes_dropped": getattr(self.link, "write_dropped", 0)},
             "imu_rate_received_hz": self.imu_rate_hz,
             "imu_rate_accepted_hz": imu_stream.accepted_hz if imu_stream else None,
             "imu_rates_denied_hz": imu_stream.denied if imu_stream else [],

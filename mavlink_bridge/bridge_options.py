@@ -21,8 +21,9 @@ class BridgeOptions:
     """pymavlink URL of the autopilot link, e.g. ``udpin:0.0.0.0:14550``."""
     baud: int = 115200
     """Serial baud rate (serial devices only)."""
-    autopilot: str = "ardupilot"
-    """Unit profile and default IMU message: ``ardupilot`` (RAW_IMU, milli-units) or ``px4`` (HIGHRES_IMU)."""
+    autopilot: str = "auto"
+    """Unit profile and IMU message: ``auto`` (from the autopilot's HEARTBEAT: ArduPilot RAW_IMU in milli-units,
+    PX4 HIGHRES_IMU, anything else ``generic``: HIGHRES_IMU), or force ``ardupilot``, ``px4`` or ``generic``."""
     imu_message: str = ""
     """IMU message to use (HIGHRES_IMU, RAW_IMU, SCALED_IMU, SCALED_IMU2, SCALED_IMU3); empty: the profile's."""
     imu_id: int = 0
@@ -59,8 +60,8 @@ class BridgeOptions:
     """``text`` or ``json`` log lines on stderr."""
 
     def __post_init__(self) -> None:
-        if self.autopilot not in decode.PROFILES:
-            raise ValueError(f"autopilot must be one of {', '.join(decode.PROFILES)}, got {self.autopilot!r}")
+        if self.autopilot != "auto" and self.autopilot not in decode.PROFILES:
+            raise ValueError(f"autopilot must be one of auto, {', '.join(decode.PROFILES)}, got {self.autopilot!r}")
         if self.imu_message and self.imu_message not in decode.IMU_MESSAGES:
             raise ValueError(f"imu_message must be one of {', '.join(decode.IMU_MESSAGES)}, got {self.imu_message!r}")
         for name in ("imu_rate_hz",):
@@ -83,7 +84,12 @@ class BridgeOptions:
 
     @property
     def profile(self) -> decode.UnitProfile:
-        p = decode.PROFILES[self.autopilot]
+        """The forced profile (``ardupilot`` while ``auto`` has not heard a heartbeat yet)."""
+        return self.profile_for("ardupilot" if self.autopilot == "auto" else self.autopilot)
+
+    def profile_for(self, name: str) -> decode.UnitProfile:
+        """Profile ``name`` with the ``raw_*_scale`` overrides applied."""
+        p = decode.PROFILES[name]
         if self.raw_accel_scale or self.raw_gyro_scale:
             p = decode.UnitProfile(p.name + "+custom", self.raw_accel_scale or p.raw_accel_m_s2_per_lsb,
                                    self.raw_gyro_scale or p.raw_gyro_rad_s_per_lsb, p.raw_mag_gauss_per_lsb,

@@ -2,10 +2,11 @@
 
 URLs as pymavlink takes them: ``udpin:HOST:PORT`` (listen), ``udpout:HOST:PORT`` (send to),
 ``tcp:HOST:PORT`` (connect), ``tcpin:HOST:PORT`` (listen), a serial device ``/dev/ttyACM0`` with
-``--baud``. UDP is handled with a plain socket rather than pymavlink's ``mavudp``: ``udpin`` there
+``--baud`` (:mod:`mavlink_bridge.serial_link`: pyserial, reopened when the device comes back).
+UDP is handled with a plain socket rather than pymavlink's ``mavudp``: ``udpin`` there
 sends every outgoing message to *every* address it has ever heard from (a spoofer included), while
 here outgoing messages go to the one address the autopilot's heartbeat came from (:meth:`lock_peer`).
-The other kinds go through ``mavutil.mavlink_connection``; they are byte streams, so their parser
+TCP goes through ``mavutil.mavlink_connection``; TCP and serial are byte streams, so their parser
 keeps state across reads, while UDP datagrams are parsed one by one.
 """
 
@@ -47,6 +48,10 @@ class Link:
 
     def lock_peer(self, address: object) -> None:
         """Answer only ``address`` from now on (UDP server); no-op elsewhere."""
+
+    def maintain(self, now: float) -> list[tuple[str, dict]]:
+        """Periodic upkeep (reopening a serial device that went away); the events to log, (name, fields)."""
+        return []
 
     @property
     def peer(self) -> object:
@@ -165,7 +170,9 @@ def open_link(url: str, baud: int = 115200) -> Link:
     if sep and scheme in ("tcp", "tcpin"):
         _host_port(rest, url)
         return StreamLink(url, baud)
-    if url.startswith("/dev/") or url.upper().startswith("COM"):
-        return StreamLink(url, baud)
+    if url.startswith("/dev/") or url.upper().startswith("COM") or url.startswith("/"):
+        from .serial_link import SerialLink  # pyserial, loaded for serial ports only
+
+        return SerialLink(url, baud)
     raise LinkError(f"{url!r}: expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT "
-                    "or a serial device such as /dev/ttyACM0")
+                    "or a serial device such as /dev/ttyACM0 (any absolute path)")

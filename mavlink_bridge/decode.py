@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 from estimator import STANDARD_GRAVITY_M_S2
 
-__all__ = ["UnitProfile", "PROFILES", "ImuReading", "IMU_MESSAGES", "decode_imu", "decode_airspeed",
-           "decode_velocity_ned", "imu_instance"]
+__all__ = ["UnitProfile", "PROFILES", "profile_name_for_heartbeat", "ImuReading", "IMU_MESSAGES", "decode_imu",
+           "decode_airspeed", "decode_velocity_ned", "imu_instance"]
 
 INT16_MIN, INT16_MAX = -32768, 32767
 MILLI_G_M_S2 = STANDARD_GRAVITY_M_S2 / 1000.0
@@ -62,7 +62,18 @@ class UnitProfile:
 PROFILES: dict[str, UnitProfile] = {
     "ardupilot": UnitProfile("ardupilot", MILLI_G_M_S2, 1e-3, 1e-3, "RAW_IMU"),
     "px4": UnitProfile("px4", MILLI_G_M_S2, 1e-3, 1e-3, "HIGHRES_IMU"),
+    # Anything else (MAV_AUTOPILOT_GENERIC, iNav, a custom board): HIGHRES_IMU, whose float SI units the
+    # spec fixes; RAW_IMU's "raw counts" have no spec'd scale, so milli-units are only a guess (--raw-*-scale).
+    "generic": UnitProfile("generic", MILLI_G_M_S2, 1e-3, 1e-3, "HIGHRES_IMU"),
 }
+
+
+def profile_name_for_heartbeat(autopilot_field: int) -> str:
+    """The profile for a HEARTBEAT's ``autopilot`` field (MAV_AUTOPILOT): ArduPilot, PX4, else generic."""
+    from .mav import mavlink
+
+    return {mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA: "ardupilot", mavlink.MAV_AUTOPILOT_PX4: "px4"}.get(
+        int(autopilot_field), "generic")
 
 
 @dataclass(frozen=True, slots=True)

@@ -15,7 +15,16 @@ What happens to each sample:
   and the estimator re-initialises its tilt from the accelerometer;
 * newer by more than ``max_gap_s`` (``FilterParams.max_gap_s``, default 0.5 s): a gap too long to
   integrate (a link outage): accepted, and the estimator re-initialises;
-* otherwise accepted; a step longer than 1.5 nominal periods counts the samples missing in it as lost.
+* otherwise accepted.
+
+Lost samples are counted from what was actually expected, not from the rate asked for: an autopilot
+sends on its scheduler's ticks (ArduPilot asked for 160 Hz on a 200 Hz loop sends 5-ms steps with a
+10-ms one in every five, 167 Hz on average), so a step twice the usual one is not by itself a loss.
+When the caller knows how many of the sender's messages went missing before this one (the MAVLink
+sequence number, ``missed``), a step counts as lost only when messages did go missing, and then as
+many samples as the step holds beyond the mean step of the steps that lost nothing (at most
+``missed``). Without ``missed`` (a file), a step longer than 1.5 median steps counts its missing
+samples as lost.
 """
 
 from __future__ import annotations
@@ -64,10 +73,14 @@ class SampleClock:
         self._base_us = 0
         self._period_us = math.nan
         self._recent_dt: list[int] = []
+        self._clean_dt_us = math.nan  # running mean of the steps across which no message went missing
         self.last_gap_s = 0.0
 
-    def classify(self, time_us: int) -> str:
-        """One of :class:`ClockVerdict`; updates the counters and the clock when the sample is accepted."""
+    def classify(self, time_us: int, missed: int | None = None) -> str:
+        """One of :class:`ClockVerdict`; updates the counters and the clock when the sample is accepted.
+
+        ``missed``: how many of the sender's messages (of any kind) did not arrive between the previous
+        sample and this one, from their sequence numbers; None when unknown (see the module docstring)."""
         c = self.counts
         last = self._last_us
         if last is None:
@@ -105,14 +118,24 @@ class SampleClock:
         if len(recent) in (1, 4, 16) or len(recent) % 16 == 0:
             self._period_us = float(sorted(recent)[len(recent) // 2])
         c.nominal_period_s = self._period_us * 1e-6
-        if dt > 1.5 * self._period_us:
-            c.lost += max(int(round(dt / self._period_us)) - 1, 0)
+        c.lost += self._lost_in_step(dt, missed)
         d = dt * 1e-6
         sums = c.dt_sums
         sums[0] += 1.0
         sums[1] += d
         sums[2] += d * d
         return ClockVerdict.ACCEPT
+
+    def _lost_in_step(self, dt: int, missed: int | None) -> int:
+        if missed is None:
+            return max(int(round(dt / self._period_us)) - 1, 0) if dt > 1.5 * self._period_us else 0
+        if missed <= 0:
+            # a complete step: what "expected" means (weight 1/64: a few seconds of history at 200 Hz)
+            m = self._clean_dt_us
+            self._clean_dt_us = float(dt) if math.isnan(m) else m + (dt - m) / 64.0
+            return 0
+        expected = self._clean_dt_us if math.isfinite(self._clean_dt_us) else self._period_us
+        return min(missed, max(int(round(dt / expected)) - 1, 0)) if expected > 0 else 0
 
     def seconds(self, time_us: int) -> float:
         """Estimator time in s for an accepted ``time_us`` (boot time as is; Unix time from the first sample)."""

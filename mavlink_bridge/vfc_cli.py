@@ -40,7 +40,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     src.add_argument("--log-imu", type=int, default=0, metavar="N", help="IMU instance of --log (default 0)")
     fc = p.add_argument_group("virtual flight controller")
     fc.add_argument("--mavlink", metavar="URL", help="where to stream, e.g. udpout:127.0.0.1:14551")
-    fc.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot")
+    fc.add_argument("--baud", type=int, default=115200,
+                    help="serial baud rate when --mavlink is a serial device (default 115200)")
+    fc.add_argument("--autopilot", choices=("ardupilot", "px4"), default="ardupilot",
+                    help="which autopilot to behave as: its HEARTBEAT, IMU message and stream answers")
+    fc.add_argument("--sysid", type=int, default=1, help="MAVLink system id of the virtual autopilot (default 1)")
+    fc.add_argument("--accept-unknown-streams", action="store_true",
+                    help="acknowledge requests for messages it does not stream as accepted (and not send them)")
     fc.add_argument("--speedup", type=float, default=1.0, help="play the flight this many times faster")
     fc.add_argument("--loop-rate-hz", type=float, default=400.0,
                     help="scheduler loop rate; ArduPilot denies stream rates above 0.8 x this (default 400)")
@@ -59,6 +65,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     out = p.add_argument_group("output")
     out.add_argument("--run-bridge", action="store_true",
                      help="start `gyrovert bridge` on a free 127.0.0.1 port for this flight and stop it after")
+    out.add_argument("--wait-bridge-s", type=float, default=None, metavar="S",
+                     help="before flying, send heartbeats until the bridge's heartbeat comes back, for up to S "
+                          "seconds (default: 120 with --run-bridge, where a first run compiles the kernel; "
+                          "else 0, fly at once)")
     out.add_argument("--bridge-arg", action="append", default=[], metavar="ARG",
                      help="extra argument for the started bridge (repeatable), e.g. --bridge-arg=--imu-rate-hz=100")
     out.add_argument("--score-after", type=float, default=None, metavar="T", help="score only after flight time T")
@@ -147,23 +157,33 @@ def fly(source, args: argparse.Namespace) -> int:
         port = _free_udp_port()
         url = f"udpout:127.0.0.1:{port}"
         stats_path = Path(tempfile.mkdtemp(prefix="gyrovert-vfc-")) / "bridge-stats.json"
+        # no --autopilot: the bridge takes the profile from the virtual autopilot's heartbeat, as from a real one
         cmd = [sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect", f"udpin:127.0.0.1:{port}",
-               "--autopilot", args.autopilot, "--stats-file", str(stats_path), "--status-interval-s", "5",
+               "--stats-file", str(stats_path), "--status-interval-s", "5",
                *_filter_flags(args), *args.bridge_arg]
         if args.signing_key_file:
             cmd += ["--signing-key-file", str(args.signing_key_file)]
         say(f"starting the bridge: gyrovert bridge --connect udpin:127.0.0.1:{port} ...")
         bridge = subprocess.Popen(cmd, stderr=None if not args.quiet else subprocess.DEVNULL,
                                   env={**os.environ, "PYTHONUNBUFFERED": "1"})
-        import time
-
-        time.sleep(0.8)  # let it bind its port (the flight starts with 1 Hz streams anyway)
-    say(f"flying {source.name}: {len(source)} samples, {source.t_s[-1] - source.t_s[0]:.1f} s at "
-        f"{source.rate_hz:.0f} Hz, {args.autopilot}, speedup {args.speedup:g}, to {url}")
+    wait_s = args.wait_bridge_s if args.wait_bridge_s is not None else (120.0 if args.run_bridge else 0.0)
     try:
         fc = VirtualFlightController(source, url, autopilot=args.autopilot, speedup=args.speedup,
                                      loop_rate_hz=args.loop_rate_hz, faults=faults, signing=policy,
-                                     unix_time=args.unix_time, forward_url=args.forward, seed=args.seed, log=say)
+                                     unix_time=args.unix_time, forward_url=args.forward, seed=args.seed, log=say,
+                                     sysid=args.sysid, baud=args.baud,
+                                     accept_unknown_streams=args.accept_unknown_streams)
+        if wait_s > 0:
+            say(f"waiting up to {wait_s:g} s for the bridge's heartbeat (it sends none before it is ready)")
+            alive = (lambda: bridge.poll() is None) if bridge is not None else None
+            if not fc.wait_for_gyrovert(wait_s, alive=alive):
+                why = ("the bridge exited" if bridge is not None and bridge.poll() is not None else
+                       f"no heartbeat from component 191 in {wait_s:g} s")
+                print(f"gyrovert vfc: {why}; not flying (is the bridge running and listening at {url}? "
+                      "do the signing keys match?)", file=sys.stderr)
+                return 1
+        say(f"flying {source.name}: {len(source)} samples, {source.t_s[-1] - source.t_s[0]:.1f} s at "
+            f"{source.rate_hz:.0f} Hz, {args.autopilot}, speedup {args.speedup:g}, to {url}")
         report = fc.run()
     finally:
         if bridge is not None:

@@ -11,8 +11,13 @@ faster (``speedup``):
   the boot time (or Unix time with ``unix_time``);
 * ``VFR_HUD`` airspeed and ``GLOBAL_POSITION_INT`` NED velocity;
 * every stream at 1 Hz until asked otherwise with ``MAV_CMD_SET_MESSAGE_INTERVAL``, which it answers
-  as the real one does: ArduPilot *denies* a rate above 0.8 x its loop rate (``loop_rate_hz``), PX4
-  accepts and caps at the IMU rate.
+  as the real one does: ArduPilot *denies* a rate above 0.8 x its loop rate (``loop_rate_hz``) and
+  keeps an accepted interval in whole milliseconds (160 Hz asked is a 6-ms interval: 167 Hz sent), PX4
+  accepts and caps at the IMU rate. ``accept_unknown_streams``: acknowledge a request for a message it
+  does not stream as accepted (as some firmware does) and go on not sending it.
+
+Before the flight, :meth:`VirtualFlightController.wait_for_gyrovert` sends heartbeats until gyrovert's
+heartbeat comes back (the bridge sends none before its kernel is ready), answering its stream requests.
 
 It receives gyrovert's ``ATTITUDE`` / ``ATTITUDE_QUATERNION`` (component 191) back, matches each to
 the sample it was computed from by its boot time, and scores it against the truth beside
@@ -282,6 +287,7 @@ class VirtualFlightController:
     def __init__(self, source: SampleSource, url: str, *, autopilot: str = "ardupilot", speedup: float = 1.0,
                  loop_rate_hz: float = 400.0, faults: Faults | None = None, signing=None, sysid: int = 1,
                  compid: int = 1, boot_offset_s: float = 7.0, unix_time: bool = False, forward_url: str | None = None,
+                 baud: int = 115200, accept_unknown_streams: bool = False,
                  default_rate_hz: float = 1.0, linger_s: float = 0.5, seed: int = 0, log=None) -> None:
         from mavlink_bridge.connection import open_link
         from mavlink_bridge.mav import mavlink, new_parser
@@ -304,7 +310,8 @@ class VirtualFlightController:
         self.linger_s = linger_s
         self.rng = np.random.default_rng(seed)
         self.log = log or (lambda text: None)
-        self.link = open_link(url)
+        self.accept_unknown_streams = accept_unknown_streams
+        self.link = open_link(url, baud)
         self.forward = open_link(forward_url) if forward_url else None
         self.mav = new_parser(sysid, compid)
         enable_signing(self.mav, signing or SigningPolicy())
@@ -322,6 +329,8 @@ class VirtualFlightController:
         self._euler: list = []  # (recv wall, time_boot_ms, rpy)
         self._epochs: list[tuple[float, float]] = []  # (source time from which it holds, source time of boot)
         self._offline = False
+        self._imu_emitting = False
+        self._now_src = float(source.t_s[0])
 
     # ---- helpers
     def _count(self, key: str, n: int = 1) -> None:
@@ -363,6 +372,8 @@ class VirtualFlightController:
             self._count("fault_garbage")
         if f.loss and r.random() < f.loss:
             self._count("fault_lost")
+            if self._imu_emitting:
+                self._count("fault_lost_imu")
             return
         if f.bad_crc and r.random() < f.bad_crc and len(buf) > 12:
             b = bytearray(buf)
@@ -481,7 +492,7 @@ class VirtualFlightController:
         ml = self.ml
         mid, interval_us = int(m.param1), float(m.param2)
         if mid not in self.rate_hz:
-            result = ml.MAV_RESULT_UNSUPPORTED
+            result = ml.MAV_RESULT_ACCEPTED if self.accept_unknown_streams else ml.MAV_RESULT_UNSUPPORTED
             asked = math.nan
         else:
             if interval_us == 0:
@@ -494,7 +505,12 @@ class VirtualFlightController:
                 result = ml.MAV_RESULT_DENIED  # ArduPilot's GCS_MAVLINK::set_message_interval
             else:
                 result = ml.MAV_RESULT_ACCEPTED
-                self.rate_hz[mid] = min(asked, self.source.rate_hz) if self.autopilot == "px4" else asked
+                if self.autopilot == "px4":
+                    self.rate_hz[mid] = min(asked, self.source.rate_hz)
+                elif asked > 0:  # ArduPilot keeps the interval as a whole number of milliseconds (uint16)
+                    self.rate_hz[mid] = 1000.0 / max(int(1000.0 / asked), 1)
+                else:
+                    self.rate_hz[mid] = asked
                 self.next_due[mid] = -math.inf
         self.requests.append((self.names.get(mid, str(mid)), asked, "accepted" if result == 0 else
                               "denied" if result == ml.MAV_RESULT_DENIED else "unsupported"))
@@ -503,6 +519,23 @@ class VirtualFlightController:
         self._emit(ack, self._now_src)
 
     # ---- the flight
+    def wait_for_gyrovert(self, timeout_s: float, alive=None) -> bool:
+        """Before the flight: a heartbeat every 0.25 s until gyrovert's heartbeat comes back (its stream
+        requests are answered meanwhile, so the flight starts at the rates asked). False after
+        ``timeout_s``, or as soon as ``alive()`` (the bridge process) turns false."""
+        deadline = time.monotonic() + timeout_s
+        next_hb = 0.0
+        while self.counts.get("rx_gyrovert_heartbeat", 0) == 0:
+            now = time.monotonic()
+            if now >= deadline or (alive is not None and not alive()):
+                return False
+            if now >= next_hb:
+                next_hb = now + 0.25
+                self.link.send(self._heartbeat())
+            self._serve_until(min(next_hb, deadline))
+        self._serve_until(time.monotonic() + 0.05)  # the stream requests that follow the heartbeat
+        return True
+
     def _serve_until(self, deadline_wall: float) -> None:
         while True:
             now = time.monotonic()
@@ -574,6 +607,7 @@ class VirtualFlightController:
                     sent[i] = True
                     send_wall[i] = time.monotonic()
                     self._count("imu_sent")
+                    self._imu_emitting = True
                 else:
                     buf = self._aiding(mid, i, ts)
                     if buf is None:  # not measured at this sample (GPS at 5 Hz in a 400 Hz log): still due
@@ -583,6 +617,7 @@ class VirtualFlightController:
                 nd = self.next_due[mid] + period
                 self.next_due[mid] = nd if nd > ts - period else ts + period  # never a burst to catch up
                 self._emit(buf, ts)
+                self._imu_emitting = False
         self._offline = False
         if self._held is not None:
             self.link.send(self._held)
@@ -647,15 +682,22 @@ def score(report: FlightReport, source: SampleSource, params=None, *, after_s: f
     q_ref = source.q_true[idx[keep]]
     live = np.degrees(metrics.inclination_error_rad(report.att_q[keep], q_ref))
     sent = report.sent_idx
-    # the aiding gyrovert had: each VFR_HUD / GLOBAL_POSITION_INT at the first IMU sample sent after it
+    # the aiding gyrovert had, where the bridge puts it (sent after the IMU sample of the same instant):
+    # VFR_HUD (no time field) with the latest IMU sample sent at or before it, GLOBAL_POSITION_INT (its
+    # time_boot_ms) with the first IMU sample sent at or after it
     n = len(source)
     airspeed, vel = np.full(n, np.nan), np.full((n, 3), np.nan)
-    for aid_idx, values, out_arr in ((report.airspeed_idx, source.airspeed_m_s, airspeed),
-                                     (report.velocity_idx, source.vel_ned_m_s, vel)):
+    for aid_idx, values, out_arr, latest in ((report.airspeed_idx, source.airspeed_m_s, airspeed, True),
+                                             (report.velocity_idx, source.vel_ned_m_s, vel, False)):
         if values is None or len(aid_idx) == 0 or len(sent) == 0:
             continue
-        at = sent[np.clip(np.searchsorted(sent, aid_idx, side="right"), 0, len(sent) - 1)]
-        out_arr[at] = values[aid_idx]
+        if latest:
+            pos = np.searchsorted(sent, aid_idx, side="right") - 1
+            ok = pos >= 0
+        else:
+            pos = np.searchsorted(sent, aid_idx, side="left")
+            ok = pos < len(sent)
+        out_arr[sent[pos[ok]]] = values[aid_idx[ok]]
     offline = estimate(source.t_s[sent], source.gyro_rad_s[sent], source.accel_m_s2[sent], params,
                        airspeed_m_s=airspeed[sent], vel_ned_m_s=vel[sent])
     pos = np.searchsorted(sent, idx[keep])

@@ -47,7 +47,10 @@ class StreamRequester:
     def request(self, name: str, rate_hz: float, step_down: bool = True) -> None:
         """Ask (again) for message ``name`` at ``rate_hz``; ``step_down`` on DENIED (else give up)."""
         mid = getattr(mavlink, f"MAVLINK_MSG_ID_{name}")
+        old = self.streams.get(mid)
         self.streams[mid] = StreamState(mid, name, rate_hz, rate_hz, step_down)
+        if old is not None:  # asked again: the rate last accepted stays reported until the new answer
+            self.streams[mid].accepted_hz = old.accepted_hz
         if mid not in self._queue and mid != self._current:
             self._queue.append(mid)
 

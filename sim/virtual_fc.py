@@ -512,7 +512,9 @@ class VirtualFlightController:
                 else:
                     self.rate_hz[mid] = asked
                 self.next_due[mid] = -math.inf
-        self.requests.append((self.names.get(mid, str(mid)), asked, "accepted" if result == 0 else
+        known = getattr(ml, "mavlink_map", {}).get(mid)
+        name = self.names.get(mid, known.msgname if known is not None else str(mid))
+        self.requests.append((name, asked, "accepted" if result == 0 else
                               "denied" if result == ml.MAV_RESULT_DENIED else "unsupported"))
         ack = self._pack(ml.MAVLink_command_ack_message(m.command, result, 0, 0, m.get_srcSystem(),
                                                         m.get_srcComponent()))

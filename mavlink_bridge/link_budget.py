@@ -52,13 +52,14 @@ def frame_bytes(name: str) -> int:
 
 def fit_imu_rate_hz(wanted_hz: float, baud: int, imu_message: str, aiding_rate_hz: float,
                     signed: bool = False) -> float:
-    """The IMU rate (Hz, whole) to ask for on a ``baud`` link: ``wanted_hz`` or less, so that the IMU,
+    """The IMU rate (Hz, a whole-ms interval) to ask for on a ``baud`` link: ``wanted_hz`` or less, so that the IMU,
     the aiding streams and the autopilot's own messages fit in :data:`LINK_SHARE` of the link."""
     extra = SIGNATURE_BYTES if signed else 0
     aiding = aiding_rate_hz * (frame_bytes("VFR_HUD") + frame_bytes("GLOBAL_POSITION_INT") + 2 * extra)
     room = LINK_SHARE * link_bytes_per_s(baud) - aiding - AUTOPILOT_OTHER_B_S
     fits = max(room / (frame_bytes(imu_message) + extra), 1.0)
-    return wanted_hz if wanted_hz <= fits else float(math.floor(fits))
+    # a whole-millisecond interval: ArduPilot keeps intervals in ms (truncated), so 92 Hz asked is 100 Hz sent
+    return wanted_hz if wanted_hz <= fits else 1000.0 / math.ceil(1000.0 / fits)
 
 
 def fit_attitude_rate_hz(wanted_hz: float, baud: int, imu_rate_hz: float, diagnostics_rate_hz: float,

@@ -507,8 +507,8 @@ class VirtualFlightController:
                 result = ml.MAV_RESULT_ACCEPTED
                 if self.autopilot == "px4":
                     self.rate_hz[mid] = min(asked, self.source.rate_hz)
-                elif asked > 0:  # ArduPilot keeps the interval as a whole number of milliseconds (uint16)
-                    self.rate_hz[mid] = 1000.0 / max(int(1000.0 / asked), 1)
+                elif interval_us > 0:  # ArduPilot keeps the interval as a whole number of milliseconds (uint16)
+                    self.rate_hz[mid] = 1000.0 / max(int(interval_us) // 1000, 1)
                 else:
                     self.rate_hz[mid] = asked
                 self.next_due[mid] = -math.inf

@@ -28,14 +28,15 @@ def gyrovert(*args: str) -> list[str]:
 class BridgeProcess:
     """``gyrovert bridge --connect udpin:127.0.0.1:PORT`` with a stats file and its log captured."""
 
-    def __init__(self, tmp: Path, *extra: str, port: int | None = None) -> None:
+    def __init__(self, tmp: Path, *extra: str, port: int | None = None, connect: str | None = None) -> None:
+        """``connect``: another URL than udpin on a free port (a serial device: ``port`` is then only a name)."""
         self.port = port or free_udp_port()
         self.stats_path = tmp / f"bridge-{self.port}.json"
         self.log_path = tmp / f"bridge-{self.port}.log"
         self._log = open(self.log_path, "w")
         self.proc = subprocess.Popen(
-            gyrovert("bridge", "--connect", f"udpin:127.0.0.1:{self.port}", "--stats-file", str(self.stats_path),
-                     "--status-interval-s", "1", *extra),
+            gyrovert("bridge", "--connect", connect or f"udpin:127.0.0.1:{self.port}",
+                     "--stats-file", str(self.stats_path), "--status-interval-s", "1", *extra),
             stdout=self._log, stderr=subprocess.STDOUT, env=ENV, cwd=ROOT)
         self._wait_bound()
 

@@ -75,7 +75,9 @@ class UdpLink(Link):
     def __init__(self, host: str, port: int, server: bool) -> None:
         self.kind = "udpin" if server else "udpout"
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        # 4 MiB (the kernel caps it at net.core.rmem_max): about a second of 1-kHz IMU datagrams, so a process
+        # descheduled for a moment on a loaded machine loses nothing
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
         try:
             if server:
                 self.sock.bind((host, port))

@@ -28,7 +28,9 @@ def _write_truth(path, t, q) -> None:
 
 def test_demo_loop_scores_within_10_percent_of_offline_replay(tmp_path):
     """The turns flight through MAVLink (ArduPilot RAW_IMU milli-units, every sample answered) scores
-    within 10 % of `gyrovert replay` on the same flight's CSV."""
+    within 10 % of `gyrovert replay` on the same flight's CSV. Issue 12: it was flaky (15.6 %) because the
+    bridge applied each aiding value one IMU sample late (+7 % on this flight) and the flight started
+    before the streams were set (the samples lost at the start changed the score by up to 45 %)."""
     src = synthetic_source("turns", duration_s=24.0, rate_hz=200.0, seed=3)
     imu, truth = tmp_path / "imu.csv", tmp_path / "truth.csv"
     # airspeed and GPS velocity measured at 10 Hz (NaN between), as an autopilot streams them
@@ -39,7 +41,10 @@ def test_demo_loop_scores_within_10_percent_of_offline_replay(tmp_path):
     _write_truth(truth, src.t_s, src.q_true)
 
     bridge = BridgeProcess(tmp_path, "--attitude-rate-hz", "0")
-    report = run_vfc(bridge.port, tmp_path, "--imu", str(imu), "--truth", str(truth), "--speedup", "8")
+    # the flight starts once the bridge has answered (its heartbeat) and the streams are set: every sample is
+    # sent, as replay reads every row (which samples miss the start moves this flight's RMSE by up to 45 %)
+    report = run_vfc(bridge.port, tmp_path, "--imu", str(imu), "--truth", str(truth), "--speedup", "8",
+                     "--wait-bridge-s", "60")
     assert bridge.alive
     assert bridge.stop(__import__("signal").SIGINT) == 0  # clean shutdown on Ctrl-C
 

@@ -210,8 +210,10 @@ class Bridge:
             return
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         now = self.now()
-        if kind == "HEARTBEAT":
+        if kind == "HEARTBEAT" and self.autopilot is None:
             self._maybe_lock_autopilot(msg, src, addr, now)
+        elif src == self.autopilot and self.link.datagram and addr != self.autopilot_addr:
+            self._maybe_take_over(msg, addr, now)
         if src != self.autopilot or (self.link.datagram and self.autopilot_addr is not None
                                      and addr != self.autopilot_addr):
             self.count["foreign_imu" if kind in decode.IMU_MESSAGES else "foreign_messages"] += 1
@@ -273,18 +275,21 @@ class Bridge:
         old sender could still add is lost, and never longer than link_timeout_s."""
         return min(self.params.max_gap_s, self.opts.link_timeout_s)
 
-    def _maybe_lock_autopilot(self, msg, src: tuple[int, int], addr: object, now: float) -> None:
-        if self.autopilot is not None:
-            silent_s = now - self.autopilot_last_seen
-            if (src == self.autopilot and self.link.datagram and addr != self.autopilot_addr
-                    and silent_s > self._takeover_silence_s()):
-                # a restarted autopilot, or a new sender with the same ids, after the old one went silent
-                self.autopilot_addr = addr
-                self.link.lock_peer(addr)
-                event(self.log, logging.WARNING, "autopilot_address_changed", address=addr,
-                      old_silent_s=round(silent_s, 3), action="requesting the streams again")
-                self._new_sender(msg, now)
+    def _maybe_take_over(self, msg, addr: object, now: float) -> None:
+        """A message with the autopilot's ids from a new UDP address: a restarted autopilot, or a new sender
+        (a second flight, a moved endpoint), taken once the locked address has been silent long enough
+        (:meth:`_takeover_silence_s`). Its first message of any kind will do: a heartbeat can be forged as
+        easily as anything else, and the new sender streams at its defaults until asked."""
+        silent_s = now - self.autopilot_last_seen
+        if silent_s <= self._takeover_silence_s():
             return
+        self.autopilot_addr = addr
+        self.link.lock_peer(addr)
+        event(self.log, logging.WARNING, "autopilot_address_changed", address=addr, first_message=msg.get_type(),
+              old_silent_s=round(silent_s, 3), action="requesting the streams again")
+        self._new_sender(msg, now)
+
+    def _maybe_lock_autopilot(self, msg, src: tuple[int, int], addr: object, now: float) -> None:
         if int(msg.autopilot) == mavlink.MAV_AUTOPILOT_INVALID or int(msg.type) in _NON_AUTOPILOT_TYPES:
             return
         if src[1] == COMP_ID_ONBOARD_COMPUTER:
@@ -304,7 +309,7 @@ class Bridge:
 
     def _new_sender(self, msg, now: float) -> None:
         """A (new) autopilot behind the locked ids: its profile, its streams, a heartbeat at once."""
-        if self.opts.autopilot == "auto":
+        if self.opts.autopilot == "auto" and msg.get_type() == "HEARTBEAT":
             name = decode.profile_name_for_heartbeat(int(msg.autopilot))
             if self.profile is None or self.profile.name.split("+")[0] != name:
                 self.profile = self.opts.profile_for(name)

@@ -22,11 +22,11 @@ def test_px4_heartbeat_without_a_flag_gets_the_px4_profile_and_attitude(tmp_path
     report = run_vfc(bridge.port, tmp_path, "--synthetic", "wobble", "--duration-s", "4", "--speedup", "4",
                      "--autopilot", "px4")
     assert bridge.stop() == 0
+    assert report["attitude_received"] > 0.9 * report["imu_sent"], (report["attitude_received"], report["imu_sent"])
     stats = bridge.stats()
     assert stats["profile"] == "px4" and stats["imu_message"] == "HIGHRES_IMU", json.dumps(stats, indent=1)
-    assert "event=profile" in bridge.log or "profile autopilot=px4" in bridge.log
+    assert "profile autopilot=px4 source=heartbeat" in bridge.log
     assert "imu_message_switched" not in bridge.log  # chosen from the heartbeat, not found by falling back
-    assert report["attitude_received"] > 0.9 * report["imu_sent"]
     assert report["gyrovert_mavlink"]["inclination_max_deg"] < 3.0
 
 
@@ -53,16 +53,23 @@ def test_fallback_follows_what_arrives_even_when_the_request_was_acknowledged(tm
     assert report["attitude_received"] > 50 and report["gyrovert_mavlink"]["inclination_max_deg"] < 3.0
 
 
-def test_a_second_flight_right_after_the_first_is_taken_at_its_first_heartbeat(tmp_path):
-    """Issue 12: a second `gyrovert vfc` run (same ids, a new UDP port) right after the first lost its first
-    seconds to the old sender's link timeout. Now the new sender is taken at its first heartbeat."""
+def test_a_second_flight_right_after_the_first_is_taken_at_once(tmp_path):
+    """Issue 12: a second flight (same ids, a new UDP port) right after the first lost its first seconds to the
+    old sender's 3-s link timeout. Two virtual flight controllers, one after the other with only the first's
+    0.5-s linger between them: the second is taken at its first message and every sample is answered."""
+    from sim.virtual_fc import VirtualFlightController, score, synthetic_source
+
     bridge = BridgeProcess(tmp_path, "--attitude-rate-hz", "0")
-    flights = [run_vfc(bridge.port, tmp_path, "--synthetic", "wobble", "--duration-s", "4", "--speedup", "4",
-                       "--seed", str(seed)) for seed in (1, 2)]
+    url = f"udpout:127.0.0.1:{bridge.port}"
+    sources = [synthetic_source("wobble", duration_s=4.0, rate_hz=200.0, seed=seed) for seed in (1, 2)]
+    fcs = [VirtualFlightController(src, url, speedup=2.0, seed=k) for k, src in enumerate(sources)]
+    assert fcs[0].wait_for_gyrovert(60.0)
+    reports = [fc.run() for fc in fcs]  # back to back: scored only after both have flown
+    scores = [score(r, src) for r, src in zip(reports, sources, strict=True)]
     assert bridge.stop() == 0
-    for report in flights:
-        assert report["attitude_received"] > 0.95 * report["imu_sent"], report["attitude_received"]
-        assert report["gyrovert_mavlink"]["inclination_max_deg"] < 3.0
+    for sc in scores:
+        assert sc["attitude_received"] > 0.95 * sc["imu_sent"], (sc["attitude_received"], sc["imu_sent"])
+        assert sc["gyrovert_mavlink"]["inclination_max_deg"] < 3.0
     assert "autopilot_address_changed" in bridge.log and "requesting the streams again" in bridge.log
     assert bridge.stats()["counts"].get("foreign_imu", 0) == 0
 
@@ -89,9 +96,9 @@ def test_lost_counts_nothing_at_the_rate_the_autopilot_really_sends(tmp_path):
                      "--loop-rate-hz", "200")
     assert bridge.stop() == 0
     ts = bridge.stats()["timestamps"]
+    assert ts["lost"] == 0, ts
     assert bridge.stats()["imu_rate_accepted_hz"] == 160.0
     assert 160 < ts["accepted"] / 6.0 < 172, ts  # about 167 Hz of flight time arrived
-    assert ts["lost"] == 0, ts
     assert report["counts"].get("fault_lost", 0) == 0
 
 

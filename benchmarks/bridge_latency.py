@@ -93,11 +93,13 @@ def main(argv=None) -> int:
                                f"udpin:127.0.0.1:{port}", "--attitude-rate-hz", "0", "--imu-rate-hz",
                                str(args.rate_hz), "--status-interval-s", "0", "--log-format", "json"],
                               env=env, cwd=ROOT, stderr=subprocess.DEVNULL)
-    time.sleep(1.0)
     print(f"generating {duration:.0f} s of IMU at {args.rate_hz:g} Hz ...", flush=True)
     source = synthetic_source("wobble", duration, args.rate_hz, seed=1)
     fc = VirtualFlightController(source, f"udpout:127.0.0.1:{port}", speedup=1.0,
                                  loop_rate_hz=2.0 * args.rate_hz, linger_s=0.3)
+    if not fc.wait_for_gyrovert(300.0, alive=lambda: bridge.poll() is None):  # its heartbeat: kernel ready
+        print("the bridge did not answer", file=sys.stderr)
+        return 1
     samples: list[tuple[float, float, float]] = []  # (wall, cpu s, rss MiB)
     done = threading.Event()
 

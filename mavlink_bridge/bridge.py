@@ -144,6 +144,13 @@ class Bridge:
 
     # ------------------------------------------------------------------ loop
     def run(self, should_stop: Callable[[], bool]) -> int:
+        deadline = self._t0 + self.opts.duration_s if self.opts.duration_s else math.inf
+        # Everything allocated so far (numpy, pymavlink's message tables: ~10^5 objects) lives for the
+        # whole run: move it out of the garbage collector's sight, so that a full collection does not
+        # walk it all and stall an ATTITUDE by milliseconds.
+        gc.collect()
+        gc.freeze()
+        # "start" is said once the loop can answer at once (kernel loaded, collector settled)
         event(self.log, logging.INFO, "start", connect=self.opts.connect, autopilot=self.opts.autopilot,
               imu=f"{self.imu_name or 'from the heartbeat'}[{self.opts.imu_id}]", tau_s=self.params.resolved_tau_s,
               signing=("required" if self.signing.require else "on") if self.signing.key else "off",
@@ -152,12 +159,6 @@ class Bridge:
             event(self.log, logging.WARNING, "attitude_rate_capped_for_link", baud=self.baud,
                   asked_hz=self.opts.attitude_rate_hz or "every sample", sending_hz=self.attitude_rate_hz,
                   hint="a faster baud rate, or a lower --attitude-rate-hz")
-        deadline = self._t0 + self.opts.duration_s if self.opts.duration_s else math.inf
-        # Everything allocated so far (numpy, pymavlink's message tables: ~10^5 objects) lives for the
-        # whole run: move it out of the garbage collector's sight, so that a full collection does not
-        # walk it all and stall an ATTITUDE by milliseconds.
-        gc.collect()
-        gc.freeze()
         while not should_stop():
             now = self.now()
             if now >= deadline:

@@ -41,7 +41,7 @@ class BridgeProcess:
         self._wait_bound()
 
     def _wait_bound(self) -> None:
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + 60  # "start" comes once the kernel is loaded (seconds on a busy machine)
         while time.monotonic() < deadline:
             if "event=start" in self.log or " start " in self.log:
                 return

@@ -2,7 +2,7 @@
 
     python benchmarks/bridge_cost.py [--duration-s 25] [--rates 200 1000] [--attitude-rate-hz 50]
 
-For each estimator kernel (numba, the ``fast`` extra; and pure Python, ``GYROVERT_PURE_PYTHON=1``) and
+For each estimator kernel (``--kernel numba``, the ``fast`` extra; and ``--kernel python``, the default) and
 each IMU rate, a fresh bridge is started (``--attitude-rate-hz 50``: the default output), the virtual
 flight controller in this process waits for its first heartbeat (kernel loaded), then streams RAW_IMU
 in real time over UDP on 127.0.0.1. Measured from /proc: the bridge's resident memory (VmRSS) once
@@ -58,7 +58,8 @@ def measure(pure_python: bool, rate_hz: float, duration_s: float, attitude_rate_
     t_start = time.monotonic()
     bridge = subprocess.Popen([sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect",
                                f"udpin:127.0.0.1:{port}", "--attitude-rate-hz", str(attitude_rate_hz),
-                               "--imu-rate-hz", str(rate_hz), "--status-interval-s", "0"],
+                               "--imu-rate-hz", str(rate_hz), "--status-interval-s", "0",
+                               "--kernel", "python" if pure_python else "numba"],
                               env=env, cwd=ROOT, stderr=subprocess.DEVNULL)
     fc = VirtualFlightController(source, f"udpout:127.0.0.1:{port}", speedup=1.0, loop_rate_hz=2.0 * rate_hz,
                                  linger_s=0.3)

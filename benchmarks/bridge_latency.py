@@ -91,7 +91,8 @@ def main(argv=None) -> int:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     bridge = subprocess.Popen([sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect",
                                f"udpin:127.0.0.1:{port}", "--attitude-rate-hz", "0", "--imu-rate-hz",
-                               str(args.rate_hz), "--status-interval-s", "0", "--log-format", "json"],
+                               str(args.rate_hz), "--status-interval-s", "0", "--log-format", "json",
+                               "--kernel", "numba"],  # GYROVERT_PURE_PYTHON=1 still forces the Python kernel
                               env=env, cwd=ROOT, stderr=subprocess.DEVNULL)
     print(f"generating {duration:.0f} s of IMU at {args.rate_hz:g} Hz ...", flush=True)
     source = synthetic_source("wobble", duration, args.rate_hz, seed=1)

@@ -93,7 +93,8 @@ class Bridge:
         self.signing = signing
         enable_signing(self.mav, signing)
         t_warm = time.perf_counter()
-        self.filter = ComplementaryFilter(params)
+        # numba when asked for and available (GYROVERT_PURE_PYTHON=1 still forces the Python kernel)
+        self.filter = ComplementaryFilter(params, backend="auto" if opts.kernel == "numba" else "python")
         # load / compile the kernel now, not on the autopilot's first sample: nothing is sent (no heartbeat:
         # "ready") before this is done
         self.filter.rollback(self.filter.checkpoint())
@@ -155,6 +156,9 @@ class Bridge:
               imu=f"{self.imu_name or 'from the heartbeat'}[{self.opts.imu_id}]", tau_s=self.params.resolved_tau_s,
               signing=("required" if self.signing.require else "on") if self.signing.key else "off",
               kernel=self.filter.backend, warmup_s=round(self.warmup_s, 3), ready=True)
+        if self.opts.kernel != self.filter.backend:
+            event(self.log, logging.WARNING, "kernel_unavailable", asked=self.opts.kernel, running=self.filter.backend,
+                  hint="pip install 'gyrovert[fast]' for numba, and GYROVERT_PURE_PYTHON unset")
         if self.baud and self.attitude_rate_hz != self.opts.attitude_rate_hz:
             event(self.log, logging.WARNING, "attitude_rate_capped_for_link", baud=self.baud,
                   asked_hz=self.opts.attitude_rate_hz or "every sample", sending_hz=self.attitude_rate_hz,
@@ -549,6 +553,7 @@ class Bridge:
             "autopilot_address": list(self.autopilot_addr) if isinstance(self.autopilot_addr, tuple) else None,
             "imu_message": self.imu_name or None,
             "profile": self.profile.name if self.profile else None,
+            "kernel": self.filter.backend,
             "link": {"kind": getattr(self.link, "kind", "?"), "baud": self.baud,
                      "attitude_rate_hz": self.attitude_rate_hz,
                      "reopened": getattr(self.link, "reopened", 0),

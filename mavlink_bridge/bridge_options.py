@@ -58,6 +58,10 @@ class BridgeOptions:
     """Write the counters as JSON here at every status line and at exit."""
     log_format: str = "text"
     """``text`` or ``json`` log lines on stderr."""
+    kernel: str = "python"
+    """Estimator kernel: ``python`` (50 MiB, ready in about a second, the same CPU as numba at these rates:
+    benchmarks/bridge_cost.py) or ``numba`` (the compiled kernel of the fast extra: about 170 MiB, seconds to
+    load, lower latency at 1 kHz); GYROVERT_PURE_PYTHON=1 forces python."""
 
     def __post_init__(self) -> None:
         if self.autopilot != "auto" and self.autopilot not in decode.PROFILES:
@@ -79,6 +83,8 @@ class BridgeOptions:
             v = getattr(self, name)
             if not (isinstance(v, int) and 0 <= v <= 255):
                 raise ValueError(f"{name} must be an integer 0..255, got {v!r}")
+        if self.kernel not in ("python", "numba"):
+            raise ValueError(f"kernel must be 'python' or 'numba', got {self.kernel!r}")
         if self.log_format not in ("text", "json"):
             raise ValueError(f"log_format must be 'text' or 'json', got {self.log_format!r}")
 

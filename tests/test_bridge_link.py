@@ -144,9 +144,10 @@ def test_demo_with_a_cold_kernel_cache_waits_for_the_bridge(tmp_path):
     env = {k: v for k, v in ENV.items() if k != "GYROVERT_CACHE_DIR"}
     env["XDG_CACHE_HOME"] = str(cache)
     out = tmp_path / "demo.json"
+    # the compiled kernel: the bridge compiles it into the empty cache before it is ready (the slowest start)
     res = subprocess.run(gyrovert("vfc", "--run-bridge", "--synthetic", "turns", "--duration-s", "12", "--speedup",
-                                  "8", "--report-json", str(out)), capture_output=True, text=True, env=env, cwd=ROOT,
-                         timeout=600)
+                                  "8", "--report-json", str(out), "--bridge-arg=--kernel=numba"),
+                         capture_output=True, text=True, env=env, cwd=ROOT, timeout=600)
     assert res.returncode == 0, res.stdout + res.stderr
     doc = json.loads(out.read_text())
     assert any(cache.rglob("*.nbi")), "the kernel was not compiled into the empty cache: the test proves nothing"
@@ -154,4 +155,5 @@ def test_demo_with_a_cold_kernel_cache_waits_for_the_bridge(tmp_path):
     live, off = doc["gyrovert_mavlink"]["inclination_rmse_deg"], doc["gyrovert_offline"]["inclination_rmse_deg"]
     assert math.isfinite(live) and abs(live - off) <= 0.10 * off, (live, off)
     assert doc["bridge"]["profile"] == "ardupilot"  # from the virtual ArduPilot's heartbeat, no flag
+    assert doc["bridge"]["kernel"] == "numba"
     assert "waiting up to" in res.stderr and os.path.exists(out)

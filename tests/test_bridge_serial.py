@@ -157,3 +157,12 @@ def test_serial_device_pulled_out_and_plugged_back_in(tmp_path, modem):
     assert t.max() > 9.0 - 1.5  # and attitude again after
     stats = bridge.stats()
     assert stats["link"]["reopened"] == 1 and stats["counts"].get("internal_errors", 0) == 0
+
+
+def test_a_serial_device_missing_at_start_is_waited_for(tmp_path):
+    """A service started before its USB autopilot enumerates: the bridge says it waits, and keeps running."""
+    missing = tmp_path / "ttyNotYet"
+    res = subprocess.run(gyrovert("bridge", "--connect", str(missing), "--duration-s", "1.5", "--status-interval-s",
+                                  "0"), capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert "serial_waiting" in res.stderr and str(missing) in res.stderr and "Traceback" not in res.stderr

@@ -100,7 +100,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     rows = [measure(pure, rate, args.duration_s, args.attitude_rate_hz)
             for pure in (False, True) for rate in args.rates]
-    print(f"\nbridge cost, RAW_IMU in real time for {args.duration_s:g} s, ATTITUDE at {args.attitude_rate_hz:g} Hz "
+    out = f"{args.attitude_rate_hz:g} Hz" if args.attitude_rate_hz else "one per IMU sample"
+    print(f"\nbridge cost, RAW_IMU in real time for {args.duration_s:g} s, ATTITUDE {out} "
           f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     print(f"  {'kernel':<8}{'IMU Hz':>8}{'ready s':>9}{'RSS ready MiB':>15}{'RSS end MiB':>13}{'peak MiB':>10}"
           f"{'CPU % core':>12}{'ATT back':>10}")

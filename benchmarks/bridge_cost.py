@@ -7,7 +7,8 @@ each IMU rate, a fresh bridge is started (``--attitude-rate-hz 50``: the default
 flight controller in this process waits for its first heartbeat (kernel loaded), then streams RAW_IMU
 in real time over UDP on 127.0.0.1. Measured from /proc: the bridge's resident memory (VmRSS) once
 ready and before any sample, its peak (VmHWM) at the end, and its CPU time (user + system) per second
-of flight after the first 5 s, in % of one core. The start-up time (process start to first heartbeat)
+of flight after the first 5 s, in % of one core; the latency from an IMU sample sent to its ATTITUDE
+back (p50, p99, ms). The start-up time (process start to first heartbeat)
 is printed too. The machine's load average is printed beside the table: CPU figures of a shared machine
 are upper bounds.
 """
@@ -87,7 +88,12 @@ def measure(pure_python: bool, rate_hz: float, duration_s: float, attitude_rate_
     bridge.wait(10)
     warm = [s for s in samples if s[0] - samples[0][0] >= 5.0]
     cpu = (warm[-1][1] - warm[0][1]) / (warm[-1][0] - warm[0][0]) if len(warm) > 1 else float("nan")
-    return {"kernel": "python" if pure_python else "numba", "rate_hz": rate_hz, "ready_s": ready_s,
+    import numpy as np
+
+    lat = report.att_latency_s[np.isfinite(report.att_latency_s)] * 1e3
+    p50, p99 = (float(np.percentile(lat, 50)), float(np.percentile(lat, 99))) if lat.size else (np.nan, np.nan)
+    return {"kernel": "python" if pure_python else "numba", "rate_hz": rate_hz, "ready_s": ready_s, "p50": p50,
+            "p99": p99,
             "rss_ready": rss_ready, "rss_end": rss_end, "hwm": hwm, "cpu": 100.0 * cpu,
             "imu_sent": report.counts.get("imu_sent", 0), "att_back": len(report.att_q)}
 
@@ -104,10 +110,10 @@ def main(argv=None) -> int:
     print(f"\nbridge cost, RAW_IMU in real time for {args.duration_s:g} s, ATTITUDE {out} "
           f"(load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)")
     print(f"  {'kernel':<8}{'IMU Hz':>8}{'ready s':>9}{'RSS ready MiB':>15}{'RSS end MiB':>13}{'peak MiB':>10}"
-          f"{'CPU % core':>12}{'ATT back':>10}")
+          f"{'CPU % core':>12}{'ATT back':>10}{'p50 ms':>8}{'p99 ms':>8}")
     for r in rows:
         print(f"  {r['kernel']:<8}{r['rate_hz']:>8g}{r['ready_s']:>9.1f}{r['rss_ready']:>15.1f}{r['rss_end']:>13.1f}"
-              f"{r['hwm']:>10.1f}{r['cpu']:>12.1f}{r['att_back']:>10}")
+              f"{r['hwm']:>10.1f}{r['cpu']:>12.1f}{r['att_back']:>10}{r['p50']:>8.2f}{r['p99']:>8.2f}")
     return 0
 
 

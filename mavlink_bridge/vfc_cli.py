@@ -158,8 +158,13 @@ def fly(source, args: argparse.Namespace) -> int:
         url = f"udpout:127.0.0.1:{port}"
         stats_path = Path(tempfile.mkdtemp(prefix="gyrovert-vfc-")) / "bridge-stats.json"
         # no --autopilot: the bridge takes the profile from the virtual autopilot's heartbeat, as from a real one
+        import importlib.util
+
+        # the compiled kernel when installed (the demo plays the flight 8x faster than real time); a
+        # --bridge-arg=--kernel=... given by the user comes later and wins
+        kernel = ["--kernel", "numba"] if importlib.util.find_spec("numba") is not None else []
         cmd = [sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect", f"udpin:127.0.0.1:{port}",
-               "--stats-file", str(stats_path), "--status-interval-s", "5",
+               "--stats-file", str(stats_path), "--status-interval-s", "5", *kernel,
                *_filter_flags(args), *args.bridge_arg]
         if args.signing_key_file:
             cmd += ["--signing-key-file", str(args.signing_key_file)]

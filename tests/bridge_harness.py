@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import signal
@@ -13,6 +14,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(ROOT)}
+# The flights are played 2 to 8 times faster than real time: the bridge runs the compiled kernel when numba
+# is installed (GYROVERT_PURE_PYTHON=1 still forces the Python one; a test's own --kernel comes later and wins)
+KERNEL = ["--kernel", "numba"] if importlib.util.find_spec("numba") is not None else []
 
 
 def free_udp_port() -> int:
@@ -36,7 +40,7 @@ class BridgeProcess:
         self._log = open(self.log_path, "w")
         self.proc = subprocess.Popen(
             gyrovert("bridge", "--connect", connect or f"udpin:127.0.0.1:{self.port}",
-                     "--stats-file", str(self.stats_path), "--status-interval-s", "1", *extra),
+                     "--stats-file", str(self.stats_path), "--status-interval-s", "1", *KERNEL, *extra),
             stdout=self._log, stderr=subprocess.STDOUT, env=ENV, cwd=ROOT)
         self._wait_bound()
 

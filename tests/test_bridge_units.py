@@ -8,8 +8,7 @@ import math
 import pytest
 
 from estimator import STANDARD_GRAVITY_M_S2, ComplementaryFilter
-from mavlink_bridge.cli.bridge import add_arguments, options_from_args
-from mavlink_bridge.cli.filter_options import params_from_args
+from mavlink_bridge.cli.bridge import add_arguments, bridge_params_from_args, options_from_args
 from mavlink_bridge.live import decode, encode
 from mavlink_bridge.live.mav import mavlink, new_parser, pack
 from mavlink_bridge.live.stream_request import MAX_TRIES, StreamRequester
@@ -115,7 +114,7 @@ def test_config_file_sets_options_and_filter_table_command_line_wins(tmp_path):
     opts = options_from_args(args)
     assert opts.connect == "udpin:0.0.0.0:14550" and opts.autopilot == "px4" and opts.imu_rate_hz == 250.0
     assert opts.imu_message_name == "HIGHRES_IMU"
-    assert params_from_args(args).tau_s == 1.5
+    assert bridge_params_from_args(args).tau_s == 1.5
     cfg.write_text('connect = "udpin:0.0.0.0:1"\nimu_rate = 100\n')
     with pytest.raises(ValueError, match="unknown key 'imu_rate'"):
         options_from_args(_parse(["--config", str(cfg)]))

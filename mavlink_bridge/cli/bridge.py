@@ -75,18 +75,25 @@ def options_from_args(args: argparse.Namespace):
     return BridgeOptions(**given)
 
 
+def bridge_params_from_args(args: argparse.Namespace):
+    """The filter parameters of a bridge run: the bridge's config file holds its own options at the top
+    level beside the ``[filter]`` table, so those keys are not strays there."""
+    from mavlink_bridge.live.options import BridgeOptions
+
+    return params_from_args(args, frozenset(f.name for f in dataclasses.fields(BridgeOptions)))
+
+
 def run(args: argparse.Namespace) -> int:
     import signal
 
     from mavlink_bridge.live import logfmt
     from mavlink_bridge.live.bridge import Bridge
     from mavlink_bridge.live.connection import LinkError
-    from mavlink_bridge.live.options import BridgeOptions
     from mavlink_bridge.live.signing import SigningPolicy, load_key_file
 
     try:
         opts = options_from_args(args)
-        params = params_from_args(args, frozenset(f.name for f in dataclasses.fields(BridgeOptions)))
+        params = bridge_params_from_args(args)
         check_outputs([(Path(opts.stats_file) if opts.stats_file else None, "--stats-file", False)])
         key = load_key_file(opts.signing_key_file) if opts.signing_key_file else None
         policy = SigningPolicy(key=key, require=opts.require_signing)

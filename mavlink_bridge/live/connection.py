@@ -2,10 +2,11 @@
 
 URLs as pymavlink takes them: ``udpin:HOST:PORT`` (listen), ``udpout:HOST:PORT`` (send to),
 ``tcp:HOST:PORT`` (connect), ``tcpin:HOST:PORT`` (listen), a serial device ``/dev/ttyACM0`` with
-``--baud``. UDP is handled with a plain socket rather than pymavlink's ``mavudp``: ``udpin`` there
+``--baud`` (:mod:`mavlink_bridge.live.serial_link`: pyserial, reopened when the device comes back).
+UDP is handled with a plain socket rather than pymavlink's ``mavudp``: ``udpin`` there
 sends every outgoing message to *every* address it has ever heard from (a spoofer included), while
 here outgoing messages go to the one address the autopilot's heartbeat came from (:meth:`lock_peer`).
-The other kinds go through ``mavutil.mavlink_connection``; they are byte streams, so their parser
+TCP goes through ``mavutil.mavlink_connection``; TCP and serial are byte streams, so their parser
 keeps state across reads, while UDP datagrams are parsed one by one.
 """
 
@@ -48,6 +49,10 @@ class Link:
     def lock_peer(self, address: object) -> None:
         """Answer only ``address`` from now on (UDP server); no-op elsewhere."""
 
+    def maintain(self, now: float) -> list[tuple[str, dict]]:
+        """Periodic upkeep (reopening a serial device that went away); the events to log, (name, fields)."""
+        return []
+
     @property
     def peer(self) -> object:
         return None
@@ -70,7 +75,9 @@ class UdpLink(Link):
     def __init__(self, host: str, port: int, server: bool) -> None:
         self.kind = "udpin" if server else "udpout"
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+        # 4 MiB (the kernel caps it at net.core.rmem_max): about a second of 1-kHz IMU datagrams, so a process
+        # descheduled for a moment on a loaded machine loses nothing
+        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 22)
         try:
             if server:
                 self.sock.bind((host, port))
@@ -165,10 +172,10 @@ def link_kind(url: str) -> str:
     if sep and scheme in ("tcp", "tcpin"):
         _host_port(rest, url)
         return "tcp"
-    if url.startswith("/dev/") or url.upper().startswith("COM"):
+    if url.startswith("/dev/") or url.upper().startswith("COM") or url.startswith("/"):
         return "serial"
     raise LinkError(f"{url!r}: expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT "
-                    "or a serial device such as /dev/ttyACM0")
+                    "or a serial device such as /dev/ttyACM0 (any absolute path)")
 
 
 def open_link(url: str, baud: int = 115200) -> Link:
@@ -176,7 +183,11 @@ def open_link(url: str, baud: int = 115200) -> Link:
     kind = link_kind(url)
     if kind in ("udpin", "udpout"):
         return UdpLink(*_host_port(url.partition(":")[2], url), server=kind == "udpin")
-    return StreamLink(url, baud)
+    if kind == "tcp":
+        return StreamLink(url, baud)
+    from .serial_link import SerialLink  # pyserial, loaded for serial ports only
+
+    return SerialLink(url, baud)
 
 
 def free_udp_port(host: str = "127.0.0.1") -> int:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import signal
@@ -14,6 +15,10 @@ from mavlink_bridge.live.connection import free_udp_port
 
 ROOT = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
+# The flights are played 2 to 8 times faster than real time: the bridge runs the compiled kernel when numba
+# is installed (GYROVERT_PURE_PYTHON=1 still forces the Python one; a test's own --kernel comes later and wins)
+KERNEL = ["--kernel", "numba"] if importlib.util.find_spec("numba") is not None else []
+
 
 
 def gyrovert(*args: str) -> list[str]:
@@ -23,19 +28,20 @@ def gyrovert(*args: str) -> list[str]:
 class BridgeProcess:
     """``gyrovert bridge --connect udpin:127.0.0.1:PORT`` with a stats file and its log captured."""
 
-    def __init__(self, tmp: Path, *extra: str, port: int | None = None) -> None:
+    def __init__(self, tmp: Path, *extra: str, port: int | None = None, connect: str | None = None) -> None:
+        """``connect``: another URL than udpin on a free port (a serial device: ``port`` is then only a name)."""
         self.port = port or free_udp_port()
         self.stats_path = tmp / f"bridge-{self.port}.json"
         self.log_path = tmp / f"bridge-{self.port}.log"
         self._log = open(self.log_path, "w")
         self.proc = subprocess.Popen(
-            gyrovert("bridge", "--connect", f"udpin:127.0.0.1:{self.port}", "--stats-file", str(self.stats_path),
-                     "--status-interval-s", "1", *extra),
+            gyrovert("bridge", "--connect", connect or f"udpin:127.0.0.1:{self.port}",
+                     "--stats-file", str(self.stats_path), "--status-interval-s", "1", *KERNEL, *extra),
             stdout=self._log, stderr=subprocess.STDOUT, env=ENV, cwd=ROOT)
         self._wait_bound()
 
     def _wait_bound(self) -> None:
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + 60  # "start" comes once the kernel is loaded (seconds on a busy machine)
         while time.monotonic() < deadline:
             if "event=start" in self.log or " start " in self.log:
                 return

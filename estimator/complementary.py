@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from . import _entry
 from . import kernel as K
 from ._compiled import compiled
 from .params import FilterParams
@@ -44,6 +45,7 @@ _MEMORY = slice(K.S_IW, K.N_STATE)
 _DEFAULT_COEF = coefficients(FilterParams())
 _NAN = math.nan
 _ndarray = np.ndarray
+_F64 = np.dtype(np.float64)
 
 
 def state_to_vector(state: FilterState, coef: K.Coefficients) -> list[float]:
@@ -131,17 +133,26 @@ class ComplementaryFilter:
         self._coef = coefficients(params)
         self._sigma = params.predicted_tilt_sigma_rad
         fast = compiled(backend)
-        self._fast = None if fast is None else fast.step_attitude_entry
-        if fast is not None:
-            self._array = lambda v: np.array(v, dtype=np.float64)
+        if fast is None:
+            self._buf = None
+            self._step = self._step_rows = None
         else:
-            self._array = list
-        self._s = self._array(initial_state_vector(params))
+            # state, coefficients and sigma in one buffer (see estimator._entry); self._s is its state part
+            self._buf = np.array(_entry.pack(initial_state_vector(params), self._coef, self._sigma))
+            self._step, self._step_rows = fast.step_buffer_entry, fast.step_rows_entry
+        self._set_state_vector(initial_state_vector(params))
+
+    def _set_state_vector(self, s: list[float]) -> None:
+        if self._buf is None:
+            self._s = s
+        else:
+            self._buf[:K.N_STATE] = s
+            self._s = self._buf[:K.N_STATE]
 
     @property
     def backend(self) -> str:
         """The kernel this filter runs: "numba" or "python"."""
-        return "python" if self._fast is None else "numba"
+        return "python" if self._buf is None else "numba"
 
     @property
     def params(self) -> FilterParams:
@@ -154,7 +165,7 @@ class ComplementaryFilter:
 
     def reset(self) -> None:
         """Forget everything: the next sample initialises the attitude again."""
-        self._s = self._array(initial_state_vector(self._params))
+        self._set_state_vector(initial_state_vector(self._params))
 
     @property
     def state(self) -> FilterState:
@@ -164,7 +175,7 @@ class ComplementaryFilter:
     def state(self, value: FilterState) -> None:
         if not isinstance(value, FilterState):
             raise ValueError(f"state must be a FilterState, got {type(value).__name__}")
-        self._s = self._array(state_to_vector(value, self._coef))
+        self._set_state_vector(state_to_vector(value, self._coef))
 
     def update(self, t_s: float, gyro_rad_s, accel_m_s2, *, airspeed_m_s: float | None = None,
                vel_ned_m_s=None) -> Attitude:
@@ -174,11 +185,21 @@ class ComplementaryFilter:
         flight along body x), or velocity in m/s NED (GPS). The gated filter removes the kinematic
         acceleration they imply from the specific force; the plain filter ignores them.
         """
-        fast = self._fast
-        if fast is not None:
-            # The common case, with as little Python as possible: the compiled entry point converts the
-            # floats itself (and raises TypeError before touching the state when it cannot). numpy rows are
-            # turned into lists first: unpacking a list is several times cheaper than iterating an array.
+        if vel_ned_m_s is None and type(gyro_rad_s) is _ndarray and type(accel_m_s2) is _ndarray:
+            # The common case, a MAVLink loop's numpy rows, with as little Python as possible: two float64
+            # rows (checked here: the entry point takes exactly that) go to the compiled step as they are.
+            rows = self._step_rows
+            if (rows is not None and gyro_rad_s.dtype is _F64 and accel_m_s2.dtype is _F64
+                    and gyro_rad_s.ndim == 1 and accel_m_s2.ndim == 1):
+                try:
+                    return _tuple_new(Attitude, rows(self._buf, t_s, gyro_rad_s, accel_m_s2,
+                                                     _NAN if airspeed_m_s is None else airspeed_m_s))
+                except (TypeError, ValueError):
+                    pass  # the general path below gives these the same treatment as the Python kernel
+        step = self._step
+        if step is not None:
+            # Floats (or sequences of them): the compiled entry point converts them itself (and raises
+            # TypeError before touching the state when it cannot).
             try:
                 gx, gy, gz = gyro_rad_s.tolist() if type(gyro_rad_s) is _ndarray else gyro_rad_s
                 ax, ay, az = accel_m_s2.tolist() if type(accel_m_s2) is _ndarray else accel_m_s2
@@ -186,9 +207,8 @@ class ComplementaryFilter:
                     vn = ve = vd = _NAN
                 else:
                     vn, ve, vd = vel_ned_m_s.tolist() if type(vel_ned_m_s) is _ndarray else vel_ned_m_s
-                return _tuple_new(Attitude, fast(self._s, self._coef, t_s, gx, gy, gz, ax, ay, az,
-                                                 _NAN if airspeed_m_s is None else airspeed_m_s, vn, ve, vd,
-                                                 self._sigma))
+                return _tuple_new(Attitude, step(self._buf, t_s, gx, gy, gz, ax, ay, az,
+                                                 _NAN if airspeed_m_s is None else airspeed_m_s, vn, ve, vd))
             except (TypeError, ValueError):
                 pass  # the general path below gives these the same treatment as the Python kernel
         try:
@@ -215,9 +235,8 @@ class ComplementaryFilter:
                 vd = float(vd)
         except (TypeError, ValueError):
             airspeed = vn = ve = vd = math.nan  # unusable aiding is simply not used
-        if fast is not None:
-            return _tuple_new(Attitude, fast(self._s, self._coef, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd,
-                                             self._sigma))
+        if step is not None:
+            return _tuple_new(Attitude, step(self._buf, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd))
         K.step(self._s, self._coef, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd)
         return self._attitude(t)
 

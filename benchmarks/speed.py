@@ -4,19 +4,31 @@ One run, one process, the same seeded synthetic record (400 Hz, rotations and ac
 50 Hz and GPS velocity at 10 Hz for the aided rows) for every filter. gyrovert runs its default (gated)
 filter with every feature on: adaptive tau, gate, gyro bias, and aiding where the columns are given.
 Per-sample rows call the filter once per sample from a Python loop over the same numpy rows (what a
-MAVLink loop does); "tuples" rows feed Python floats instead. Ratios are to VQF in the same mode.
+MAVLink loop does); "Python floats" rows feed tuples of floats instead. Ratios are to VQF in the same mode.
 
-    make bench            # or: .venv/bin/python benchmarks/speed.py [N]
+Measured for a shared, loaded machine: every case runs once per round, all cases interleaved in the same
+process (the order rotated each round), for ``--rounds`` rounds (default 7); each run is timed by the
+process's CPU time (what other jobs' load does not add to, unlike the wall clock) and by the wall clock.
+The table gives the best run of each case and its ratio to VQF's best; "x VQF, median" is the median over
+rounds of the ratio to VQF's run in the same round, and the wall-clock ratio is shown beside it. The
+"floor" rows are what any per-sample call costs here: the Python loop alone, and an empty compiled
+(numba) function with the streaming entry point's signature returning a record of the Attitude's size.
+
+    make bench            # or: .venv/bin/python benchmarks/speed.py [N] [--rounds R]
 Needs the bench extra (vqf, imufusion, ahrs) and, for the fast path, the fast extra (numba).
 """
 
 from __future__ import annotations
 
+import argparse
 import os
+import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -51,15 +63,47 @@ def synthetic(n: int, seed: int = 5):
     return t, np.ascontiguousarray(gyro), np.ascontiguousarray(accel), airspeed, vel
 
 
-def timed(fn, n: int, repeat: int = 3) -> float:
-    """Microseconds per sample, the best of ``repeat`` runs (the machine is shared: the best run is the one
-    least disturbed; every filter gets the same treatment)."""
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best / n * 1e6
+class Case(NamedTuple):
+    name: str
+    mode: str  # "per-sample", "batch" or "floor"
+    n: int  # samples per run
+    run: Callable[[], object]
+
+
+def measure(cases: list[Case], rounds: int) -> dict[str, tuple[list[float], list[float]]]:
+    """Microseconds per sample of every run, CPU time and wall clock: case name -> (cpu runs, wall runs).
+    Every case once per round, interleaved, the order rotated each round so no case always follows another."""
+    runs: dict[str, tuple[list[float], list[float]]] = {c.name: ([], []) for c in cases}
+    for r in range(rounds):
+        k = r % len(cases)
+        for case in cases[k:] + cases[:k]:
+            w0, c0 = time.perf_counter(), time.process_time()
+            case.run()
+            c1, w1 = time.process_time(), time.perf_counter()
+            runs[case.name][0].append((c1 - c0) / case.n * 1e6)
+            runs[case.name][1].append((w1 - w0) / case.n * 1e6)
+    return runs
+
+
+def empty_step_floor():
+    """An empty compiled function with the streaming entry point's signature (buffer, t, gyro row, accel row,
+    airspeed) returning a 22-value record: what one call from Python to numba costs before any filtering.
+    None without numba."""
+    try:
+        import numba
+    except ImportError:
+        return None
+
+    @numba.njit(cache=False)
+    def empty(buf, t, gyro, accel, airspeed):
+        x = buf[0]
+        return (t, x, x, x, x, x, x, x, x, x, x, 1, x, x, x, x, x, x, 1, 1, 1, x)
+
+    buf = np.zeros(200)
+    row = np.zeros(6)[::2]
+    empty(buf, 0.0, row, row, 0.0)
+    (overload,) = empty.overloads.values()
+    return overload.entry_point, buf
 
 
 def gyrovert_per_sample(t, gyro, accel, backend=None, airspeed=None):
@@ -124,45 +168,85 @@ def startup_seconds(code: str) -> float:
     return time.perf_counter() - t0
 
 
-def main() -> int:
-    n = int(sys.argv[1]) if len(sys.argv) > 1 else 120_000
-    n_py = min(n, 20_000)  # the pure-Python rows, on the first n_py samples (they take ~15 us per sample)
+def floor_cases(t, gyro, accel, n: int) -> list[Case]:
+    def loop_alone():
+        for _ti, _gi, _ai in zip(t, gyro, accel, strict=True):
+            pass
+
+    cases = [Case("Python loop over the numpy rows alone", "floor", n, loop_alone)]
+    floor = empty_step_floor()
+    if floor is not None:
+        entry, buf = floor
+        nan = float("nan")
+
+        def empty_calls():
+            for ti, gi, ai in zip(t, gyro, accel, strict=True):
+                entry(buf, ti, gi, ai, nan)
+
+        cases.append(Case("  + an empty numba call returning 22 values", "floor", n, empty_calls))
+    return cases
+
+
+def all_cases(n: int, n_py: int, backend: str) -> list[Case]:
     t, gyro, accel, airspeed, vel = synthetic(n)
-    backend = estimator.backend()  # loads (or compiles, the first time) the fast path before timing
-    estimate(t[:100], gyro[:100], accel[:100])  # warm
     tl, gl, al = t.tolist(), [tuple(r) for r in gyro.tolist()], [tuple(r) for r in accel.tolist()]
-
-    rows: list[tuple[str, str, float]] = []  # (name, mode, us per sample)
-    rows.append(("VQF 2 (C++), update + getQuat6D", "per-sample", timed(lambda: vqf_per_sample(gyro, accel), n)))
-    rows.append(("x-io Fusion (C), update + get_quaternion", "per-sample",
-                 timed(lambda: fusion_per_sample(gyro, accel), n)))
-    rows.append((f"gyrovert update() [{backend}], numpy rows", "per-sample",
-                 timed(lambda: gyrovert_per_sample(t, gyro, accel), n)))
-    rows.append((f"gyrovert update() [{backend}], Python floats", "per-sample",
-                 timed(lambda: gyrovert_tuples(tl, gl, al), n)))
-    rows.append((f"gyrovert update() [{backend}], + airspeed", "per-sample",
-                 timed(lambda: gyrovert_per_sample(t, gyro, accel, airspeed=airspeed), n)))
-    rows.append(("gyrovert update() [python], numpy rows", "per-sample",
-                 timed(lambda: gyrovert_per_sample(t[:n_py], gyro[:n_py], accel[:n_py], backend="python"), n_py, 1)))
-    rows.append(("VQF 2 (C++) updateBatch", "batch", timed(lambda: vqf_batch(gyro, accel), n)))
-    rows.append(("BasicVQF (C++) updateBatch", "batch", timed(lambda: vqf_batch(gyro, accel, basic=True), n)))
-    rows.append((f"gyrovert estimate() [{backend}]", "batch", timed(lambda: estimate(t, gyro, accel), n)))
-    rows.append((f"gyrovert estimate() [{backend}], + airspeed", "batch",
-                 timed(lambda: estimate(t, gyro, accel, airspeed_m_s=airspeed), n)))
-    rows.append((f"gyrovert estimate() [{backend}], + GPS velocity", "batch",
-                 timed(lambda: estimate(t, gyro, accel, vel_ned_m_s=vel), n)))
-    rows.append(("gyrovert estimate() [python]", "batch",
-                 timed(lambda: estimate(t[:n_py], gyro[:n_py], accel[:n_py], backend="python"), n_py, 1)))
+    tp, gp, ap = t[:n_py], gyro[:n_py], accel[:n_py]
     n_mw = min(n, 20_000)
-    rows.append(("ahrs Madgwick (numpy)", "batch", timed(lambda: madgwick_batch(gyro[:n_mw], accel[:n_mw]), n_mw, 1)))
+    return [
+        Case("VQF 2 (C++), update + getQuat6D", "per-sample", n, lambda: vqf_per_sample(gyro, accel)),
+        Case("x-io Fusion (C), update + get_quaternion", "per-sample", n, lambda: fusion_per_sample(gyro, accel)),
+        Case(f"gyrovert update() [{backend}], numpy rows", "per-sample", n,
+             lambda: gyrovert_per_sample(t, gyro, accel)),
+        Case(f"gyrovert update() [{backend}], Python floats", "per-sample", n, lambda: gyrovert_tuples(tl, gl, al)),
+        Case(f"gyrovert update() [{backend}], + airspeed", "per-sample", n,
+             lambda: gyrovert_per_sample(t, gyro, accel, airspeed=airspeed)),
+        Case("gyrovert update() [python], numpy rows", "per-sample", n_py,
+             lambda: gyrovert_per_sample(tp, gp, ap, backend="python")),
+        Case("VQF 2 (C++) updateBatch", "batch", n, lambda: vqf_batch(gyro, accel)),
+        Case("BasicVQF (C++) updateBatch", "batch", n, lambda: vqf_batch(gyro, accel, basic=True)),
+        Case(f"gyrovert estimate() [{backend}]", "batch", n, lambda: estimate(t, gyro, accel)),
+        Case(f"gyrovert estimate() [{backend}], + airspeed", "batch", n,
+             lambda: estimate(t, gyro, accel, airspeed_m_s=airspeed)),
+        Case(f"gyrovert estimate() [{backend}], + GPS velocity", "batch", n,
+             lambda: estimate(t, gyro, accel, vel_ned_m_s=vel)),
+        Case("gyrovert estimate() [python]", "batch", n_py, lambda: estimate(tp, gp, ap, backend="python")),
+        Case("ahrs Madgwick (numpy)", "batch", n_mw, lambda: madgwick_batch(gyro[:n_mw], accel[:n_mw])),
+        *floor_cases(t, gyro, accel, n),
+    ]
 
-    ref = {"per-sample": rows[0][2], "batch": rows[6][2]}
+
+def print_table(cases: list[Case], runs, rounds: int) -> None:
+    ref = {"per-sample": cases[0].name, "floor": cases[0].name, "batch": cases[6].name}
+    print(f"| {'estimator':<52} | {'mode':<10} | {'us/sample':>9} | {'x VQF':>6} | {'x VQF, median':>13} "
+          f"| {'wall: x VQF':>11} |")
+    print(f"|{'-' * 54}|{'-' * 12}|{'-' * 11}|{'-' * 8}|{'-' * 15}|{'-' * 13}|")
+    for case in cases:
+        cpu, wall = runs[case.name]
+        ref_cpu, ref_wall = runs[ref[case.mode]]
+        median = statistics.median(a / b for a, b in zip(cpu, ref_cpu, strict=True))
+        print(f"| {case.name:<52} | {case.mode:<10} | {min(cpu):9.3f} | {min(cpu) / min(ref_cpu):6.2f} "
+              f"| {median:13.2f} | {min(wall) / min(ref_wall):11.2f} |")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("n", nargs="?", type=int, default=120_000, help="samples per run (default 120000)")
+    ap.add_argument("--rounds", type=int, default=7, help="interleaved rounds, the best of which is shown (>= 5)")
+    args = ap.parse_args()
+    n = args.n
+    n_py = min(n, 20_000)  # the pure-Python rows, on the first n_py samples (they take ~15 us per sample)
+    backend = estimator.backend()  # loads (or compiles, the first time) the fast path before timing
+    t, gyro, accel, _, _ = synthetic(200)
+    estimate(t, gyro, accel)  # warm
+    gyrovert_per_sample(t, gyro, accel)
+    cases = all_cases(n, n_py, backend)
+    load_before = os.getloadavg()
+    runs = measure(cases, args.rounds)
+    load_after = os.getloadavg()
     print(f"Speed, {n} synthetic samples at {RATE_HZ:.0f} Hz (pure-Python and Madgwick rows: first {n_py}), "
-          f"default features on, one run (best of 3 for the fast rows); gyrovert backend: {backend}\n")
-    print(f"| {'estimator':<52} | {'mode':<10} | {'us/sample':>9} | {'x VQF':>6} |")
-    print(f"|{'-' * 54}|{'-' * 12}|{'-' * 11}|{'-' * 8}|")
-    for name, mode, us in rows:
-        print(f"| {name:<52} | {mode:<10} | {us:9.3f} | {us / ref[mode]:6.2f} |")
+          f"default features on; gyrovert backend: {backend}; {args.rounds} interleaved rounds, best run by CPU "
+          f"time; {os.cpu_count()} CPUs, load average {load_before[0]:.1f} before and {load_after[0]:.1f} after\n")
+    print_table(cases, runs, args.rounds)
     env = dict(os.environ)
     print("\nStart-up, fresh processes:")
     print(f"  import estimator + load the compiled kernel: "

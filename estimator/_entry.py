@@ -6,15 +6,16 @@ conversions, more than the step itself costs). Packed once per filter into the b
 the coefficients are rebuilt inside the compiled code (:func:`coefficients_of`), where that is a handful
 of loads. The state slots come first, so the kernel indexes the buffer exactly as a state vector.
 
-Only the compiled path uses these (the pure-Python filter passes the NamedTuple itself); the text of this
-module is compiled together with the kernel's.
+Also here: the batch loop for a record without aiding (NaN constants instead of two NaN columns: nothing to
+allocate, and the compiler drops the aiding branches). Only the compiled path uses these (the pure-Python
+filter passes the NamedTuple itself); the text of this module is compiled together with the kernel's.
 """
 
 from __future__ import annotations
 
 import math
 
-from .kernel import N_STATE, Coefficients, step_attitude
+from .kernel import N_STATE, Coefficients, record, step, step_attitude
 
 COEF_FIRST = N_STATE
 SIGMA_SLOT = N_STATE + len(Coefficients._fields)
@@ -51,3 +52,11 @@ def step_rows(buf, t: float, gyro, accel, airspeed: float):
     nan = math.nan
     return step_attitude(buf, coefficients_of(buf), t, gyro[0], gyro[1], gyro[2],
                          accel[0], accel[1], accel[2], airspeed, nan, nan, nan, buf[SIGMA_SLOT])
+
+
+def run_batch_unaided(s, c, t, gyro, accel, q_out, rates_out, bias_out, diag_out) -> None:
+    """``kernel.run_batch`` without airspeed or velocity columns (the same steps, aiding NaN throughout)."""
+    nan = math.nan
+    for i in range(t.shape[0]):
+        step(s, c, t[i], gyro[i, 0], gyro[i, 1], gyro[i, 2], accel[i, 0], accel[i, 1], accel[i, 2], nan, nan, nan, nan)
+        record(s, i, q_out, rates_out, bias_out, diag_out)

@@ -10,12 +10,14 @@ import numpy as np
 
 from . import kernel as K
 from ._compiled import compiled
-from .complementary import coefficients, initial_state_vector, state_from_vector, state_to_vector
+from .complementary import _DEFAULT_COEF, coefficients, initial_state_vector, state_from_vector, state_to_vector
 from .params import FilterParams
 from .quaternion import conjugate_array, multiply_array, rotate_array, to_euler_array
 from .types import FilterState
 
 __all__ = ["Estimate", "estimate", "estimate_offline"]
+
+_DEFAULT_PARAMS = FilterParams()  # frozen: one instance serves every call without parameters
 
 
 @dataclass(frozen=True)
@@ -86,15 +88,15 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
     measured. ``initial_state`` resumes from a saved :class:`FilterState` (split-and-resume equals one run).
     ``backend``: None / "auto" (compiled when numba is installed), "python" or "numba"; the same numbers.
     """
-    params = params if params is not None else FilterParams()
+    params = params if params is not None else _DEFAULT_PARAMS
     t = np.asarray(t_s, dtype=float).reshape(-1)
     n = t.shape[0]
     gyro = _as_columns("gyro_rad_s", gyro_rad_s, n, 3)
     accel = _as_columns("accel_m_s2", accel_m_s2, n, 3)
-    airspeed = np.full(n, np.nan) if airspeed_m_s is None else _as_columns("airspeed_m_s", airspeed_m_s, n, 1)
-    vel = np.full((n, 3), np.nan) if vel_ned_m_s is None else _as_columns("vel_ned_m_s", vel_ned_m_s, n, 3)
+    airspeed = None if airspeed_m_s is None else _as_columns("airspeed_m_s", airspeed_m_s, n, 1)
+    vel = None if vel_ned_m_s is None else _as_columns("vel_ned_m_s", vel_ned_m_s, n, 3)
 
-    c = coefficients(params)
+    c = coefficients(params) if params is not _DEFAULT_PARAMS else _DEFAULT_COEF
     s = state_to_vector(initial_state, c) if initial_state is not None else initial_state_vector(params)
     q_out = np.empty((n, 4))
     rates = np.empty((n, 3))
@@ -104,11 +106,16 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
     if fast is not None:
         s = np.array(s, dtype=np.float64)
         f64 = np.float64
-        fast.run_batch(s, c, np.ascontiguousarray(t, dtype=f64),
-                       np.ascontiguousarray(gyro, dtype=f64), np.ascontiguousarray(accel, dtype=f64),
-                       np.ascontiguousarray(airspeed, dtype=f64), np.ascontiguousarray(vel, dtype=f64),
-                       q_out, rates, bias, diag)
+        t_c, gyro_c, accel_c = (np.ascontiguousarray(a, dtype=f64) for a in (t, gyro, accel))
+        if airspeed is None and vel is None:  # nothing to allocate for absent aiding
+            fast.run_batch_unaided(s, c, t_c, gyro_c, accel_c, q_out, rates, bias, diag)
+        else:
+            airspeed = np.full(n, np.nan) if airspeed is None else np.ascontiguousarray(airspeed, dtype=f64)
+            vel = np.full((n, 3), np.nan) if vel is None else np.ascontiguousarray(vel, dtype=f64)
+            fast.run_batch(s, c, t_c, gyro_c, accel_c, airspeed, vel, q_out, rates, bias, diag)
     else:
+        airspeed = np.full(n, np.nan) if airspeed is None else airspeed
+        vel = np.full((n, 3), np.nan) if vel is None else vel
         step, record = K.step, K.record
         rows = np.column_stack([t, gyro, accel, airspeed, vel]).tolist()
         for i, row in enumerate(rows):

@@ -185,17 +185,18 @@ class ComplementaryFilter:
         flight along body x), or velocity in m/s NED (GPS). The gated filter removes the kinematic
         acceleration they imply from the specific force; the plain filter ignores them.
         """
-        if vel_ned_m_s is None and type(gyro_rad_s) is _ndarray and type(accel_m_s2) is _ndarray:
-            # The common case, a MAVLink loop's numpy rows, with as little Python as possible: two float64
-            # rows (checked here: the entry point takes exactly that) go to the compiled step as they are.
-            rows = self._step_rows
-            if (rows is not None and gyro_rad_s.dtype is _F64 and accel_m_s2.dtype is _F64
-                    and gyro_rad_s.ndim == 1 and accel_m_s2.ndim == 1):
-                try:
-                    return _tuple_new(Attitude, rows(self._buf, t_s, gyro_rad_s, accel_m_s2,
-                                                     _NAN if airspeed_m_s is None else airspeed_m_s))
-                except (TypeError, ValueError):
-                    pass  # the general path below gives these the same treatment as the Python kernel
+        rows = self._step_rows
+        if (rows is not None and type(gyro_rad_s) is _ndarray and type(accel_m_s2) is _ndarray
+                and gyro_rad_s.dtype is _F64 and accel_m_s2.dtype is _F64 and gyro_rad_s.ndim == accel_m_s2.ndim == 1
+                and vel_ned_m_s is None):
+            # The common case, a MAVLink loop's float64 numpy rows, with as little Python as possible (every
+            # operation here costs a visible share of the call): they go to the compiled step as they are. The
+            # entry point takes exactly that type (checked above: it would not refuse another dtype or rank).
+            try:
+                return _tuple_new(Attitude, rows(self._buf, t_s, gyro_rad_s, accel_m_s2,
+                                                 _NAN if airspeed_m_s is None else airspeed_m_s))
+            except (TypeError, ValueError):
+                pass  # the general path gives these the same treatment as the Python kernel
         step = self._step
         if step is not None:
             # Floats (or sequences of them): the compiled entry point converts them itself (and raises
@@ -210,7 +211,12 @@ class ComplementaryFilter:
                 return _tuple_new(Attitude, step(self._buf, t_s, gx, gy, gz, ax, ay, az,
                                                  _NAN if airspeed_m_s is None else airspeed_m_s, vn, ve, vd))
             except (TypeError, ValueError):
-                pass  # the general path below gives these the same treatment as the Python kernel
+                pass  # the general path gives these the same treatment as the Python kernel
+        return self._update_converted(t_s, gyro_rad_s, accel_m_s2, airspeed_m_s, vel_ned_m_s)
+
+    def _update_converted(self, t_s, gyro_rad_s, accel_m_s2, airspeed_m_s, vel_ned_m_s) -> Attitude:
+        """The general path: every value through ``float()``; what cannot be converted is NaN (a bad sample,
+        counted by the kernel) or, for aiding, not used. The pure-Python kernel always runs here."""
         try:
             gx, gy, gz = gyro_rad_s.tolist() if type(gyro_rad_s) is _ndarray else gyro_rad_s
             ax, ay, az = accel_m_s2.tolist() if type(accel_m_s2) is _ndarray else accel_m_s2
@@ -235,8 +241,8 @@ class ComplementaryFilter:
                 vd = float(vd)
         except (TypeError, ValueError):
             airspeed = vn = ve = vd = math.nan  # unusable aiding is simply not used
-        if step is not None:
-            return _tuple_new(Attitude, step(self._buf, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd))
+        if self._step is not None:
+            return _tuple_new(Attitude, self._step(self._buf, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd))
         K.step(self._s, self._coef, t, gx, gy, gz, ax, ay, az, airspeed, vn, ve, vd)
         return self._attitude(t)
 

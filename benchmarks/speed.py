@@ -132,6 +132,25 @@ def vqf_per_sample(gyro, accel):
         v.getQuat6D()
 
 
+def vqf_update_alone(gyro, accel):
+    import vqf
+
+    v = vqf.VQF(1.0 / RATE_HZ)
+    for gi, ai in zip(gyro, accel, strict=True):
+        v.update(gi, ai)
+
+
+def gyrovert_step_directly(t, gyro, accel):
+    """What update() calls for a float64 row, called without it (private names: a floor, not an API): the
+    compiled step and the Attitude record, without the method's argument checks."""
+    from estimator.types import Attitude
+
+    f = ComplementaryFilter()
+    step, buf, nan, new = f._step_rows, f._buf, float("nan"), tuple.__new__
+    for ti, gi, ai in zip(t, gyro, accel, strict=True):
+        new(Attitude, step(buf, ti, gi, ai, nan))
+
+
 def vqf_batch(gyro, accel, basic=False):
     import vqf
 
@@ -184,6 +203,10 @@ def floor_cases(t, gyro, accel, n: int) -> list[Case]:
                 entry(buf, ti, gi, ai, nan)
 
         cases.append(Case("  + an empty numba call returning 22 values", "floor", n, empty_calls))
+        if estimator.backend().startswith("numba"):
+            cases.append(Case("  + gyrovert's compiled step, without update()", "floor", n,
+                              lambda: gyrovert_step_directly(t, gyro, accel)))
+    cases.append(Case("VQF 2 (C++), update alone (no getQuat6D)", "floor", n, lambda: vqf_update_alone(gyro, accel)))
     return cases
 
 

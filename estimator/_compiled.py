@@ -167,7 +167,7 @@ def _warm_up(mod: ModuleType) -> None:
     mod.run_batch(s, c, np.zeros(1), one, one, np.zeros(1), one, np.zeros((1, 4)), np.zeros((1, 3)),
                   np.zeros((1, 3)), np.zeros((1, 4)))
     mod.run_batch_unaided(s, c, np.zeros(1), one, one, np.zeros((1, 4)), np.zeros((1, 3)), np.zeros((1, 3)),
-                          np.zeros((1, 4)))
+                          np.zeros((1, 4)), np.zeros(1, dtype=np.int64))
     buf = np.array(_entry.pack(s, c, nan))
     mod.step_buffer(buf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -9.81, nan, nan, nan, nan)
     rows = np.zeros(6)[::2]  # a strided row: the one signature (layout "A") takes rows of any strides

@@ -14,6 +14,7 @@ filter passes the NamedTuple itself); the text of this module is compiled togeth
 from __future__ import annotations
 
 import math
+from typing import get_type_hints
 
 from .kernel import N_STATE, Coefficients, record, step, step_attitude
 
@@ -28,7 +29,7 @@ def pack(state, c: Coefficients, sigma: float) -> list[float]:
     return [float(v) for v in state] + [float(v) for v in c] + [float(sigma)]
 
 
-BOOL_FIELDS = tuple(name for name, kind in Coefficients.__annotations__.items() if kind in ("bool", bool))
+BOOL_FIELDS = tuple(name for name, kind in get_type_hints(Coefficients).items() if kind is bool)
 
 
 def coefficients_of(buf) -> Coefficients:
@@ -54,9 +55,11 @@ def step_rows(buf, t: float, gyro, accel, airspeed: float):
                          accel[0], accel[1], accel[2], airspeed, nan, nan, nan, buf[SIGMA_SLOT])
 
 
-def run_batch_unaided(s, c, t, gyro, accel, q_out, rates_out, bias_out, diag_out) -> None:
-    """``kernel.run_batch`` without airspeed or velocity columns (the same steps, aiding NaN throughout)."""
+def run_batch_unaided(s, c, t, gyro, accel, q_out, rates_out, bias_out, diag_out, status_out) -> None:
+    """``kernel.run_batch`` without airspeed or velocity columns (the same steps, aiding NaN throughout); the
+    status bits also go to the integer column ``status_out`` (no conversion of ``diag_out[:, 0]`` after)."""
     nan = math.nan
     for i in range(t.shape[0]):
-        step(s, c, t[i], gyro[i, 0], gyro[i, 1], gyro[i, 2], accel[i, 0], accel[i, 1], accel[i, 2], nan, nan, nan, nan)
+        status_out[i] = step(s, c, t[i], gyro[i, 0], gyro[i, 1], gyro[i, 2], accel[i, 0], accel[i, 1], accel[i, 2],
+                             nan, nan, nan, nan)
         record(s, i, q_out, rates_out, bias_out, diag_out)

@@ -102,13 +102,15 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
     rates = np.empty((n, 3))
     bias = np.empty((n, 3))
     diag = np.empty((n, 4))  # status, accel weight, tilt error, tau
+    status = None  # the status bits as integers, when the loop wrote them so
     fast = compiled(backend)
     if fast is not None:
         s = np.array(s, dtype=np.float64)
         f64 = np.float64
         t_c, gyro_c, accel_c = (np.ascontiguousarray(a, dtype=f64) for a in (t, gyro, accel))
         if airspeed is None and vel is None:  # nothing to allocate for absent aiding
-            fast.run_batch_unaided(s, c, t_c, gyro_c, accel_c, q_out, rates, bias, diag)
+            status = np.empty(n, dtype=np.int64)
+            fast.run_batch_unaided(s, c, t_c, gyro_c, accel_c, q_out, rates, bias, diag, status)
         else:
             airspeed = np.full(n, np.nan) if airspeed is None else np.ascontiguousarray(airspeed, dtype=f64)
             vel = np.full((n, 3), np.nan) if vel is None else np.ascontiguousarray(vel, dtype=f64)
@@ -126,7 +128,7 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
         t_s=t.copy(),
         q=q_out,
         rates_rad_s=rates,
-        status=diag[:, 0].astype(np.int64),
+        status=diag[:, 0].astype(np.int64) if status is None else status,
         accel_weight=diag[:, 1],
         tilt_error_rad=diag[:, 2],
         gyro_bias_rad_s=bias,

@@ -215,8 +215,8 @@ class ComplementaryFilter:
         return self._update_converted(t_s, gyro_rad_s, accel_m_s2, airspeed_m_s, vel_ned_m_s)
 
     def _update_converted(self, t_s, gyro_rad_s, accel_m_s2, airspeed_m_s, vel_ned_m_s) -> Attitude:
-        """The general path: every value through ``float()``; what cannot be converted is NaN (a bad sample,
-        counted by the kernel) or, for aiding, not used. The pure-Python kernel always runs here."""
+        """The general path (and the pure-Python kernel's only one): every value through ``float()``; what
+        cannot be converted is NaN (a bad sample, counted by the kernel) or, for aiding, not used."""
         try:
             gx, gy, gz = gyro_rad_s.tolist() if type(gyro_rad_s) is _ndarray else gyro_rad_s
             ax, ay, az = accel_m_s2.tolist() if type(accel_m_s2) is _ndarray else accel_m_s2

@@ -1,8 +1,9 @@
 """The fast path: the SAME kernel source (``kernel.py`` and the scalar helpers of ``quaternion.py``)
 compiled with numba when numba is installed (``pip install 'gyrovert[fast]'``).
 
-Nothing is rewritten: the text of those modules is put into one generated module, every function in it
-is wrapped in ``numba.njit`` (the batch loop ``run_batch`` and the streaming ``step_attitude`` among them). The
+Nothing is rewritten: the text of those modules and of the entry points (``_entry.py``) is put into one
+generated module, every function in it is wrapped in ``numba.njit`` (the batch loops and the streaming
+entry points among them). The
 generated file is named by a hash of its text and lives in a cache directory, so numba's on-disk cache
 (``cache=True``: the first call compiles, later processes load machine code in a fraction of a second)
 can never serve code compiled from an older kernel. Where the cache directory is not writable the module
@@ -25,13 +26,21 @@ import tempfile
 from pathlib import Path
 from types import ModuleType
 
-from . import kernel, quaternion
+from . import _entry, kernel, quaternion
 
 __all__ = ["backend", "compiled", "pure_python_requested"]
 
 _SCALAR_HELPERS = (quaternion.multiply, quaternion.normalize, quaternion.renormalize,
                    quaternion.rotation_vector_to_quat,
                    quaternion.rotate_body_to_earth, quaternion.from_euler, quaternion.to_euler)
+
+# _nrt=False: no numba runtime. The kernel allocates nothing, so the runtime's only work would be reference
+# counting the state and output arrays (atomic increments and decrements) around every call between compiled
+# functions that is not inlined, several per sample: without it the batch runs about a quarter faster
+# (benchmarks/speed.py). The option is numba's own but private; where it is refused, the kernel is compiled
+# again with numba's defaults (FALLBACK_OPTIONS). No fastmath: the compiled numbers must be the Python kernel's.
+NUMBA_OPTIONS = {"_nrt": False}
+FALLBACK_OPTIONS: dict[str, object] = {}
 
 _state: dict[str, object] = {}
 
@@ -40,22 +49,42 @@ def pure_python_requested() -> bool:
     return os.environ.get("GYROVERT_PURE_PYTHON", "").strip() not in ("", "0")
 
 
-def _source() -> str:
-    """The generated module's text: the helpers and the kernel verbatim, minus their import lines."""
+def _module_text(module: ModuleType) -> str:
+    """A module's text minus its project imports (the generated module defines everything itself)."""
+    text = inspect.getsource(module)
+    text = re.sub(r"^from __future__ import annotations\n", "", text, flags=re.M)
+    text = re.sub(r"^from \.(quaternion|kernel) import (\([^)]*\)|.*)\n", "", text, flags=re.M)
+    text = re.sub(r"^from \.types import ", "from estimator.types import ", text, flags=re.M)
+    if re.search(r"^from \.|^import (?!math\b)", text, flags=re.M):
+        raise RuntimeError(f"{module.__name__} imports something the compiled path does not provide")
+    return text
+
+
+def _coefficients_of_source() -> str:
+    """``_entry.coefficients_of`` field by field: numba cannot build a NamedTuple from a slice."""
+    args = ", ".join(f"buf[{_entry.COEF_FIRST + i}] > 0.5" if name in _entry.BOOL_FIELDS
+                     else f"buf[{_entry.COEF_FIRST + i}]" for i, name in enumerate(kernel.Coefficients._fields))
+    return f"def coefficients_of(buf):\n    return Coefficients({args})\n"
+
+
+def _functions(module: ModuleType, skip: tuple[str, ...]) -> list[str]:
+    return [name for name, obj in vars(module).items()
+            if inspect.isfunction(obj) and obj.__module__ == module.__name__ and name not in skip]
+
+
+def _source(options: dict[str, object]) -> str:
+    """The generated module's text: the helpers, the kernel and the entry points verbatim, minus their import
+    lines, then the generated ``coefficients_of`` (replacing the Python one). The numba options are written
+    in its first lines, so code compiled with other options is never loaded from the cache."""
     helpers = "\n\n".join(inspect.getsource(f) for f in _SCALAR_HELPERS)
-    kern = inspect.getsource(kernel)
-    kern = re.sub(r"^from __future__ import annotations\n", "", kern, flags=re.M)
-    kern = re.sub(r"^from \.quaternion import (\([^)]*\)|.*)\n", "", kern, flags=re.M)
-    kern = re.sub(r"^from \.types import ", "from estimator.types import ", kern, flags=re.M)
-    if re.search(r"^from \.|^import (?!math\b)", kern, flags=re.M):
-        raise RuntimeError("kernel.py imports something the compiled path does not provide")
-    names = [f.__name__ for f in _SCALAR_HELPERS] + [
-        name for name, obj in vars(kernel).items()
-        if inspect.isfunction(obj) and obj.__module__ == kernel.__name__ and name != "_slots"]
+    names = ([f.__name__ for f in _SCALAR_HELPERS] + _functions(kernel, ("_slots",))
+             + _functions(_entry, ("pack",)))
     wrap = "\n".join(f"{n} = _njit({n})" for n in names)
-    return ("# Generated by estimator/_compiled.py from estimator/quaternion.py and estimator/kernel.py.\n"
-            "# Do not edit: edit those files.\nimport math\n\n" + helpers + "\n\n" + kern + "\n\n" + wrap
-            + "\n")
+    return ("# Generated by estimator/_compiled.py from estimator/quaternion.py, estimator/kernel.py and\n"
+            f"# estimator/_entry.py. Do not edit: edit those files. numba options: {options}\n"
+            "import math\n\n" + helpers + "\n\n"
+            + _module_text(kernel) + "\n\n" + _module_text(_entry) + "\n\n" + _coefficients_of_source()
+            + "\n\n" + wrap + "\n")
 
 
 def _cache_dirs() -> list[Path]:
@@ -92,30 +121,40 @@ def _build() -> tuple[str, ModuleType | None]:
         import numba
     except ImportError:
         return "python", None
-    text = _source()
-    try:
-        path = _writable_file(text)
-        if path is not None:
-            spec = importlib.util.spec_from_file_location(f"_gyrovert_{path.stem}", path)
-            mod = importlib.util.module_from_spec(spec)
-            mod._njit = numba.njit(cache=True)
-            sys.modules[spec.name] = mod
-            spec.loader.exec_module(mod)
-            name = "numba"
-        else:
-            mod = ModuleType("_gyrovert_kernel_nocache")
-            mod._njit = numba.njit(cache=False)
-            exec(compile(text, "<gyrovert kernel>", "exec"), mod.__dict__)
-            name = "numba-nocache"
-        _warm_up(mod)
-    except Exception as exc:  # any numba failure (unsupported platform, compiler error): Python runs
-        _state["error"] = f"{type(exc).__name__}: {exc}"
-        return "python", None
+    errors = []
+    for options in (NUMBA_OPTIONS, FALLBACK_OPTIONS):
+        try:
+            return _compile(numba, options)
+        except Exception as exc:  # any numba failure (unsupported platform, compiler error): try the next
+            errors.append(f"{type(exc).__name__}: {exc}")
+    _state["error"] = "; ".join(errors)
+    return "python", None
+
+
+def _compile(numba, options: dict[str, object]) -> tuple[str, ModuleType]:
+    text = _source(options)
+    path = _writable_file(text)
+    if path is not None:
+        spec = importlib.util.spec_from_file_location(f"_gyrovert_{path.stem}", path)
+        mod = importlib.util.module_from_spec(spec)
+        mod._njit = numba.njit(cache=True, **options)
+        sys.modules[spec.name] = mod
+        spec.loader.exec_module(mod)
+        name = "numba"
+    else:
+        mod = ModuleType("_gyrovert_kernel_nocache")
+        mod._njit = numba.njit(cache=False, **options)
+        exec(compile(text, "<gyrovert kernel>", "exec"), mod.__dict__)
+        name = "numba-nocache"
+    _warm_up(mod)
     return name, mod
 
 
 def _warm_up(mod: ModuleType) -> None:
-    """Compile (or load from the cache) the two entry points for the argument types used."""
+    """Compile (or load from the cache) the entry points for the argument types used, and keep the
+    streaming ones' machine-code entry points (``*_entry``): called without the dispatcher's type resolution,
+    they take exactly these types (the caller checks them: an array of another dtype or rank is not refused
+    there)."""
     import numpy as np
 
     from .complementary import _DEFAULT_COEF
@@ -124,12 +163,22 @@ def _warm_up(mod: ModuleType) -> None:
     s = np.zeros(kernel.N_STATE)
     s[kernel.S_QW] = 1.0
     nan = float("nan")
-    mod.step_attitude(s, c, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -9.81, nan, nan, nan, nan, nan)
     one = np.zeros((1, 3))
     mod.run_batch(s, c, np.zeros(1), one, one, np.zeros(1), one, np.zeros((1, 4)), np.zeros((1, 3)),
                   np.zeros((1, 3)), np.zeros((1, 4)))
-    # The entry point of the one compiled signature, called without the dispatcher's type resolution.
-    mod.step_attitude_entry = next(iter(mod.step_attitude.overloads.values())).entry_point
+    mod.run_batch_unaided(s, c, np.zeros(1), one, one, np.zeros((1, 4)), np.zeros((1, 3)), np.zeros((1, 3)),
+                          np.zeros((1, 4)), np.zeros(1, dtype=np.int64))
+    buf = np.array(_entry.pack(s, c, nan))
+    mod.step_buffer(buf, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, -9.81, nan, nan, nan, nan)
+    rows = np.zeros(6)[::2]  # a strided row: the one signature (layout "A") takes rows of any strides
+    mod.step_rows(buf, 0.0, rows, rows, nan)
+    mod.step_buffer_entry = _only_entry_point(mod.step_buffer)
+    mod.step_rows_entry = _only_entry_point(mod.step_rows)
+
+
+def _only_entry_point(dispatcher):
+    (overload,) = dispatcher.overloads.values()
+    return overload.entry_point
 
 
 def _load() -> ModuleType | None:

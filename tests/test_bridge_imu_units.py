@@ -76,7 +76,7 @@ def _unit_events(bridge: BridgeProcess) -> list[dict]:
 
 
 def test_raw_counts_are_reported_once_with_the_scales_to_set(tmp_path):
-    bridge = BridgeProcess(tmp_path)
+    bridge = BridgeProcess(tmp_path, "--imu-message", "RAW_IMU")  # a generic autopilot sending RAW_IMU
     try:
         _send_counts(bridge.port, ACCEL_SCALE, GYRO_SCALE)
         assert bridge.alive

@@ -327,6 +327,7 @@ class Bridge:
                 self.profile = self.opts.profile_for(name)
                 if not self.opts.imu_message:
                     self.imu_name = self.profile.imu_message
+                self.units_monitor = ImuUnitMonitor(self.imu_name, self.profile, self.params.gravity_m_s2)
                 event(self.log, logging.INFO, "profile", autopilot=name, source="heartbeat",
                       imu=self.imu_name, hint="--autopilot to force one")
         self._seq_last = None
@@ -416,7 +417,8 @@ class Bridge:
             c["accel_clipped" if r.accel_clipped else "accel_missing"] += 1
             accel = (0.0, 0.0, 0.0)  # no usable direction: a gyro-only step (min_accel_norm_m_s2)
         t_s = self.clock.seconds(r.time_us)
-        units_report = self.units_monitor.add(t_s, gyro, accel) if r.accel_valid and not r.accel_clipped else None
+        check_units = r.accel_valid and not r.accel_clipped and self.units_monitor.profile is not None
+        units_report = self.units_monitor.add(t_s, gyro, accel) if check_units else None
         if units_report:  # at most once per sensor: raw counts, or another unit than the profile's
             event(self.log, logging.WARNING, "imu_units", **units_report)
         airspeed, vel = self.airspeed_new, self.vel_ned_new

@@ -142,6 +142,8 @@ S_PRN, S_PRE, S_PRD = _slots("prev_window_ned", 3, "m/s", "previous heading wind
 S_PW_T = _slots("prev_window_t", 1, "s", "previous heading window: duration (0: none)")
 S_TDX, S_TDY, S_TDZ = _slots("turn_down", 3, "1", "steady-turn vertical (body frame, down)")
 S_TURN_T = _slots("turn_t", 1, "s", "how long the steady-turn test has held")
+S_NGYR, S_NACC, S_NOISE_T = _slots("rest_noise", 3, "(rad/s)^2, (m/s^2)^2, s",
+                                   "at rest: mean square gyro and accel x, y deviation from their means; rest time")
 N_STATE = STATE_LAYOUT[-1][1] + STATE_LAYOUT[-1][2]
 
 
@@ -158,6 +160,7 @@ class Coefficients(NamedTuple):
     gravity_m_s2: float
     adaptive_tau: bool
     tau_min_s: float
+    noise_known: bool
     tau_max_s: float
     adapt_gain_s: float
     adapt_rate_floor_rad_s: float
@@ -633,6 +636,8 @@ def _rest_detect(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax:
     dgz = gz - s[S_RGZ]
     still = (dgx * dgx + dgy * dgy + dgz * dgz) < c.rest_gyro_threshold_rad_s * c.rest_gyro_threshold_rad_s
     still = still and abs(s[S_RGX]) < blim and abs(s[S_RGY]) < blim and abs(s[S_RGZ]) < blim
+    dax = 0.0
+    day = 0.0
     if accel_ok:
         s[S_RAX] += kr * (ax - s[S_RAX])
         s[S_RAY] += kr * (ay - s[S_RAY])
@@ -650,7 +655,29 @@ def _rest_detect(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax:
     if still:
         _rest_direction_steady(s, c)
     s[S_REST_T] = s[S_REST_T] + dt if still else 0.0
-    return s[S_REST_T] >= c.rest_min_duration_s
+    at_rest = s[S_REST_T] >= c.rest_min_duration_s
+    if at_rest:
+        _learn_noise(s, dt, dgx * dgx + dgy * dgy, dax * dax + day * day)
+    return at_rest
+
+
+def _learn_noise(s, dt: float, gyro_sq: float, accel_sq: float) -> None:
+    """At rest the deviations from the rest means are the sensors' white noise: their mean squares over all
+    rest time seen (x, y: the tilt axes) give eq. (7)'s ``tau*`` (see :func:`_noise_tau`)."""
+    s[S_NOISE_T] += dt
+    k = dt / s[S_NOISE_T]
+    s[S_NGYR] += k * (gyro_sq - s[S_NGYR])
+    s[S_NACC] += k * (accel_sq - s[S_NACC])
+
+
+def _noise_tau(s, c) -> float:
+    """Eq. (7) from the noise measured at rest, ``tau* = V_VRW / (g N_ARW) = sigma_a / (g sigma_g)`` (the
+    densities are the per-sample deviations times ``sqrt(T0)``, the same for both sensors, so the rate
+    cancels); 0 before ``rest_min_duration_s`` of rest has been seen, or when the noise figures were given
+    (then ``tau_min_s`` already holds eq. (7))."""
+    if c.noise_known or s[S_NOISE_T] < c.rest_min_duration_s or s[S_NGYR] <= 0.0:
+        return 0.0
+    return math.sqrt(s[S_NACC] / s[S_NGYR]) / c.gravity_m_s2
 
 
 def _aiding_shows_motion(s, c, t: float) -> bool:
@@ -747,7 +774,7 @@ def _adapt_tau(s, c, dt: float, ex: float, ey: float, ez: float, wx: float, wy: 
     tau = c.tau_s
     if c.adaptive_tau:
         tau = math.sqrt(math.sqrt(s[S_PLIN]) * c.adapt_gain_s / (g * (math.sqrt(s[S_PGYR]) + c.adapt_rate_floor_rad_s)))
-        tau = _clip(tau, c.tau_min_s, c.tau_max_s)
+        tau = _clip(tau, min(max(c.tau_min_s, _noise_tau(s, c)), c.tau_max_s), c.tau_max_s)
     tau = min(tau, c.startup_tau_s + s[S_ELAPSED])  # fast convergence at start-up
     s[S_TAU] = tau
     return tau

@@ -56,39 +56,41 @@ def test_shipped_demo_trial_is_the_broad_trial(shared_data):
 
 
 # The default (gated) filter, the same parameters on every trial. VQF 2.1 online / offlineVQF measured on
-# this machine: 0.60/0.37, 0.80/0.75, 0.47/0.56, 1.72/0.95, 0.61/0.51 (means 0.84 / 0.63). Measured here:
-# online 0.486, 0.791, 0.506, 1.491, 0.618 (mean 0.778); offline 0.352, 0.766, 0.459, 0.945, 0.530 (0.610).
+# this machine: 0.60/0.37, 0.80/0.75, 0.47/0.56, 1.72/0.95, 0.61/0.51 (means 0.84 / 0.63). Measured here
+# since the adaptive tau's floor is eq. (7) from the noise seen at rest: online 0.600, 0.789, 0.516, 1.656,
+# 0.600 (mean 0.832; before, with the fixed 0.7 s floor: 0.486, 0.791, 0.506, 1.491, 0.618, mean 0.778, which
+# lost on the CHECK half); offline 0.407, 0.755, 0.464, 0.925, 0.525 (0.615). Limits about 3 % over.
 GATED_ONLINE_MAX_DEG = {
-    "01_undisturbed_slow_rotation_A": 0.51,
-    "06_undisturbed_fast_rotation_A": 0.83,
+    "01_undisturbed_slow_rotation_A": 0.62,
+    "06_undisturbed_fast_rotation_A": 0.81,
     "15_undisturbed_fast_translation_A": 0.517,  # = 1.1 x VQF's 0.47: the per-trial limit
-    "21_undisturbed_fast_combined": 1.56,
-    "24_disturbed_tapping_A": 0.65,
+    "21_undisturbed_fast_combined": 1.70,
+    "24_disturbed_tapping_A": 0.62,
 }
 GATED_OFFLINE_MAX_DEG = {
-    "01_undisturbed_slow_rotation_A": 0.37,
-    "06_undisturbed_fast_rotation_A": 0.80,
+    "01_undisturbed_slow_rotation_A": 0.42,
+    "06_undisturbed_fast_rotation_A": 0.78,
     "15_undisturbed_fast_translation_A": 0.48,
-    "21_undisturbed_fast_combined": 0.99,
-    "24_disturbed_tapping_A": 0.56,
+    "21_undisturbed_fast_combined": 0.95,
+    "24_disturbed_tapping_A": 0.54,
 }
 
 # The CHECK half (never tuned on; benchmarks/broad.py prints both halves). Regression limits, about 3 % over
-# the measured online 0.608, 0.383, 0.553, 1.195, 1.220 (mean 0.792; VQF 0.683: gyrovert is behind here) and
-# offline 0.421, 0.343, 0.520, 0.940, 0.854 (mean 0.616; offlineVQF 0.470).
+# the measured online 0.738, 0.317, 0.556, 1.183, 0.533 (mean 0.665; VQF 0.787, 0.299, 0.561, 1.206, 0.560,
+# mean 0.683) and offline 0.441, 0.307, 0.519, 0.822, 0.396 (mean 0.497; offlineVQF 0.470).
 CHECK_ONLINE_MAX_DEG = {
-    "04_undisturbed_slow_rotation_with_breaks_A": 0.63,
-    "10_undisturbed_slow_translation_A": 0.40,
+    "04_undisturbed_slow_rotation_with_breaks_A": 0.76,
+    "10_undisturbed_slow_translation_A": 0.329,  # = 1.1 x VQF's 0.299: the per-trial limit
     "26_disturbed_phone_vibration_A": 0.57,
-    "28_disturbed_stationary_magnet_A": 1.23,
-    "32_disturbed_attached_magnet_1cm": 1.26,
+    "28_disturbed_stationary_magnet_A": 1.22,
+    "32_disturbed_attached_magnet_1cm": 0.55,
 }
 CHECK_OFFLINE_MAX_DEG = {
-    "04_undisturbed_slow_rotation_with_breaks_A": 0.44,
-    "10_undisturbed_slow_translation_A": 0.36,
-    "26_disturbed_phone_vibration_A": 0.54,
-    "28_disturbed_stationary_magnet_A": 0.97,
-    "32_disturbed_attached_magnet_1cm": 0.88,
+    "04_undisturbed_slow_rotation_with_breaks_A": 0.455,
+    "10_undisturbed_slow_translation_A": 0.32,
+    "26_disturbed_phone_vibration_A": 0.535,
+    "28_disturbed_stationary_magnet_A": 0.85,
+    "32_disturbed_attached_magnet_1cm": 0.41,
 }
 
 
@@ -122,5 +124,7 @@ def test_gated_filter_check_half_does_not_regress(gated_scores, trial):
 def test_gated_filter_beats_vqf_on_the_means(gated_scores):
     online = np.mean([gated_scores[t, "online"] for t in GATED_ONLINE_MAX_DEG])
     offline = np.mean([gated_scores[t, "offline"] for t in GATED_ONLINE_MAX_DEG])
-    assert online < 0.80  # VQF 2.1 online: 0.84
-    assert offline < 0.625  # offlineVQF: 0.63
+    assert online < 0.835  # VQF 2.1 online: 0.839
+    assert offline < 0.625  # offlineVQF: 0.630
+    check_online = np.mean([gated_scores[t, "online"] for t in CHECK_ONLINE_MAX_DEG])
+    assert check_online < 0.675  # VQF 2.1 online: 0.683

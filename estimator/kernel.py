@@ -132,7 +132,8 @@ S_GV_T = _slots("vel_t", 1, "s", "its time")
 S_GV_N = _slots("vel_n", 1, "count", "velocity samples since initialisation (the interval is valid when >= 1)")
 S_JX, S_JY, S_JZ = _slots("interval", 3, "m/s", "specific force integrated in I since the last velocity sample")
 S_J_T = _slots("interval_t", 1, "s", "duration of that integral")
-S_HEAD_KNOWN = _slots("heading_known", 1, "bool", "1.0 once velocity aiding has aligned the heading")
+S_HEAD_KNOWN = _slots("heading_known", 1, "1",
+                      "1.0 once velocity aiding has aligned the heading; -1.0 lost (the recovery rule)")
 S_HWX, S_HWY, S_HWZ = _slots("heading_window", 3, "m/s", "heading window: specific force integrated in I")
 S_HWN, S_HWE = _slots("heading_window_dv", 2, "m/s", "heading window: horizontal velocity change, NED")
 S_HW_T = _slots("heading_window_t", 1, "s", "heading window: duration")
@@ -410,7 +411,9 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     GPS noise (one 5 Hz interval does not). The first window with a horizontal change above
     ``heading_min_dv_m_s`` aligns the heading outright (the gyro's yaw starts at 0 whatever the vehicle's
     heading); later ones correct it with time constant ``heading_aiding_tau_s``. Without this, the heading
-    error rotates the subtracted acceleration and leaves a tilt error of about ``(a / g) * heading error``."""
+    error rotates the subtracted acceleration and leaves a tilt error of about ``(a / g) * heading error``.
+    One recovery rule: a window the held attitude does not take onto ``dv - g T`` within three times
+    ``heading_min_dv_m_s`` (a wrong alignment, a start in a turn) makes the heading unknown again."""
     if c.heading_min_dv_m_s <= 0.0:  # switched off: the gyro's heading is taken as it is
         s[S_HEAD_KNOWN] = 1.0
         return False
@@ -434,8 +437,13 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     # then matches dv - g T once turned about the vertical), else from two windows by TRIAD, tilt and all
     big = ex * ex + ey * ey >= limit * limit and mx * mx + my * my >= limit * limit
     dpsi = math.atan2(mx * ey - my * ex, mx * ex + my * ey) if big else 0.0
+    if s[S_HEAD_KNOWN] > 0.5 and not _consistent_after_yaw(mx, my, mz, ex, ey, ez, 0.0, 3.0 * limit):
+        # the one recovery rule of the aided filter: the attitude held no longer takes this window's specific
+        # force onto dv - g T (a wrong alignment, a start in a turn): the heading is unknown again, and the
+        # next pair of windows aligns the whole attitude by TRIAD (-1: lost, not yet found)
+        s[S_HEAD_KNOWN] = -1.0
     unknown = s[S_HEAD_KNOWN] < 0.5
-    alone = big and _consistent_after_yaw(mx, my, mz, ex, ey, ez, dpsi, 3.0 * limit)
+    alone = big and _consistent_after_yaw(mx, my, mz, ex, ey, ez, dpsi, limit)
     found, dpsi_triad = _align_from_windows(s, c, not (unknown and alone))  # moves this window on
     if found and unknown:
         s[S_HEAD_KNOWN] = 1.0
@@ -450,6 +458,8 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
         a_h2 = max((ex * ex + ey * ey) / (window * window), 1e-6)
         tau_h = c.heading_aiding_tau_s * c.heading_aiding_ref_accel_m_s2 * c.heading_aiding_ref_accel_m_s2 / a_h2
         dpsi *= window / (tau_h + window)
+    if s[S_HEAD_KNOWN] < -0.5:  # re-aligned from this window alone: the statistics forget the wrong attitude
+        s[S_PLIN] = 0.0
     s[S_HEAD_KNOWN] = 1.0
     half = 0.5 * dpsi
     aw, axq, ayq, azq = renormalize(*multiply(math.cos(half), 0.0, 0.0, math.sin(half),
@@ -546,14 +556,20 @@ def _align_from_windows(s, c, allowed: bool):
         _cx, _cy, _cz, sin_ab = _unit_cross(pn, pe, pd, rn, re, rd)
         norms = math.sqrt((pn * pn + pe * pe + pd * pd) * (rn * rn + re * re + rd * rd))
         _dx, _dy, _dz, sin_m = _unit_cross(s[S_PMX], s[S_PMY], s[S_PMZ], mx, my, mz)
-        if norms > 0.0 and sin_ab > norms * c.heading_min_dv_m_s / (c.heading_window_s * g) and sin_m > 0.0:
+        # each direction is known to about heading_min_dv_m_s / |r| (rad): the angle between the two windows
+        # must stand above that of the shorter one (a near-weightless window has almost no direction)
+        r_min = min(math.sqrt(pn * pn + pe * pe + pd * pd), math.sqrt(rn * rn + re * re + rd * rd))
+        if r_min > c.heading_min_dv_m_s and sin_ab > norms * c.heading_min_dv_m_s / r_min and sin_m > 0.0:
             found = True
             aw, ax, ay, az = _triad(pn + rn, pe + re, pd + rd, rn, re, rd,
                                     s[S_PMX] + mx, s[S_PMY] + my, s[S_PMZ] + mz, mx, my, mz)
             if s[S_HEAD_KNOWN] < 0.5:
+                if s[S_HEAD_KNOWN] < -0.5:  # re-aligned: the statistics forget the wrong attitude
+                    s[S_PLIN] = 0.0
                 _set_q(s, S_AW, aw, ax, ay, az)
                 gx, gy, gz = rotate_body_to_earth(aw, -ax, -ay, -az, 0.0, 0.0, -g)
                 _prime_low_pass(s, gx, gy, gz)
+                # a restart, as at initialisation: tau ramps up again, the statistics forget the wrong attitude
                 for i in (S_GATED, S_GATED_T, S_FORCE_T, S_CRX, S_CRY, S_NERR):
                     s[i] = 0.0
             else:  # the twist about NED z of the rotation from the current q_A to the solution
@@ -918,12 +934,13 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     dt_lp = dt  # the step of the low-pass (and of everything after it)
     skip = False
     if velocity_aided:
-        if accel_ok:
-            jx, jy, jz = rotate_body_to_earth(iw, ix, iy, iz, ax, ay, az)
-            s[S_JX] += jx * dt
-            s[S_JY] += jy * dt
-            s[S_JZ] += jz * dt
-            s[S_J_T] += dt
+        # every sample counts in the interval's integral, weightless ones too (the integral is dv - g T, and a
+        # sample left out would shorten T: a zero-g push-over would read as a vertical acceleration)
+        jx, jy, jz = rotate_body_to_earth(iw, ix, iy, iz, ax, ay, az)
+        s[S_JX] += jx * dt
+        s[S_JY] += jy * dt
+        s[S_JZ] += jz * dt
+        s[S_J_T] += dt
         status |= ST_AIDED_VELOCITY
         if not new_fix or s[S_J_T] <= 0.0:
             return _gyro_only(s, c, qw, qx, qy, qz, dt, at_rest, status)

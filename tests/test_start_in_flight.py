@@ -27,22 +27,17 @@ def _error_after(s, vel, start_s: float, settle_s: float = 10.0) -> np.ndarray:
     return err[s.t_s[i0:] - s.t_s[i0] >= settle_s]
 
 
-KNOWN_FAILING_STARTS_S = {22.0}  # measured: 21.9 deg after 10 s (a heading aligned from one window wrongly)
-
-
-@pytest.mark.parametrize("start_s", [
-    pytest.param(t0, marks=pytest.mark.xfail(strict=True, reason="known: keeps 21.9 deg (issue 13, open)"))
-    if t0 in KNOWN_FAILING_STARTS_S else t0 for t0 in np.arange(0.0, 28.0, 1.0)])
-def test_every_start_second_converges_within_10_s(turns, start_s):
+@pytest.mark.parametrize("start_s", np.arange(0.0, 28.0, 0.5))
+def test_every_start_half_second_converges_within_10_s(turns, start_s):
     s, vel = turns
-    # measured: 0.29-1.10 deg on the other 27 starts
+    # measured 0.29-1.26 deg on all 56 starts since the recovery rule (an attitude that no longer takes a
+    # velocity window's specific force onto dv - g T is re-aligned by TRIAD) and the one-window alignment
+    # within heading_min_dv_m_s; before, 22 s kept 21.9 deg, and 4.5, 8.5, 12.5, 16.5, 20.5 s 8-10 deg
     assert _error_after(s, vel, start_s).max() < 1.5
 
 
-@pytest.mark.parametrize("start_s", [
-    pytest.param(2.35, marks=pytest.mark.xfail(strict=True, reason="known: 19.6 deg after 10 s (issue 13, open)")),
-    6.6,
-    pytest.param(14.15, marks=pytest.mark.xfail(strict=True, reason="known: 11.0 deg after 10 s (issue 13, open)"))])
+@pytest.mark.parametrize("start_s", [2.35, 6.6, 14.15])
 def test_start_mid_turn_at_a_fraction_of_a_second(turns, start_s):
-    s, vel = turns  # not on a GNSS sample, in the middle of a banked turn
+    s, vel = turns  # not on a GNSS sample, in the middle of a banked turn; measured 2.35 s 0.82, 14.15 s 0.86 deg
+    # (19.6 and 11.0 before the recovery rule)
     assert _error_after(s, vel, start_s).max() < 1.5

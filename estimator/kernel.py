@@ -193,6 +193,7 @@ class Coefficients(NamedTuple):
     heading_min_dv_m_s: float
     heading_aiding_tau_s: float
     heading_aiding_ref_accel_m_s2: float
+    gnss_max_latency_s: float
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -413,7 +414,9 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     heading); later ones correct it with time constant ``heading_aiding_tau_s``. Without this, the heading
     error rotates the subtracted acceleration and leaves a tilt error of about ``(a / g) * heading error``.
     One recovery rule: a window the held attitude does not take onto ``dv - g T`` within three times
-    ``heading_min_dv_m_s`` (a wrong alignment, a start in a turn) makes the heading unknown again."""
+    ``heading_min_dv_m_s``, plus ``gnss_max_latency_s`` times the change of acceleration since the previous
+    window (what a late fix can shift dv by), makes the heading unknown again (a wrong alignment, a start in a
+    turn); the next pair of windows re-aligns the whole attitude by TRIAD."""
     if c.heading_min_dv_m_s <= 0.0:  # switched off: the gyro's heading is taken as it is
         s[S_HEAD_KNOWN] = 1.0
         return False
@@ -437,7 +440,13 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     # then matches dv - g T once turned about the vertical), else from two windows by TRIAD, tilt and all
     big = ex * ex + ey * ey >= limit * limit and mx * mx + my * my >= limit * limit
     dpsi = math.atan2(mx * ey - my * ex, mx * ex + my * ey) if big else 0.0
-    if s[S_HEAD_KNOWN] > 0.5 and not _consistent_after_yaw(mx, my, mz, ex, ey, ez, 0.0, 3.0 * limit):
+    tol = 3.0 * limit
+    if s[S_PW_T] > 0.0:  # a late fix shifts a window's dv by the latency times the change of acceleration
+        dan = ex / window - s[S_PRN] / s[S_PW_T]
+        dae = ey / window - s[S_PRE] / s[S_PW_T]
+        dad = ez / window - s[S_PRD] / s[S_PW_T]
+        tol += c.gnss_max_latency_s * math.sqrt(dan * dan + dae * dae + dad * dad)
+    if s[S_HEAD_KNOWN] > 0.5 and not _consistent_after_yaw(mx, my, mz, ex, ey, ez, 0.0, tol):
         # the one recovery rule of the aided filter: the attitude held no longer takes this window's specific
         # force onto dv - g T (a wrong alignment, a start in a turn): the heading is unknown again, and the
         # next pair of windows aligns the whole attitude by TRIAD (-1: lost, not yet found)

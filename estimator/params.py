@@ -23,7 +23,7 @@ _POSITIVE = (
     "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2", "gate_resume_angle_rad", "gate_recovery_s",
     "gate_recovery_on_s", "startup_tau_s", "aiding_timeout_s", "aiding_accel_tau_s",
     "heading_aiding_tau_s", "heading_window_s", "heading_aiding_ref_accel_m_s2", "turn_min_rate_rad_s",
-    "turn_consistency"
+    "turn_consistency", "gnss_max_latency_s"
 )
 _NON_NEGATIVE = (
     "min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s",
@@ -93,7 +93,9 @@ class FilterParams:
     ``b`` costs ``tau * b`` of tilt (eq. 5). The gated filter refines it. Default zero."""
 
     tau_min_s: float = 0.7
-    """Gated filter: lower bound of the adaptive ``tau`` in s (quiet motion). Default 0.7 s."""
+    """Gated filter: lower bound of the adaptive ``tau`` in s until the noise is known. Eq. (7)'s
+    ``tau* = V_VRW / (g N_ARW)`` raises it: from the noise figures when given, else from the noise the filter
+    measures itself at rest (the deviations of gyro and accelerometer from their rest means). Default 0.7 s."""
 
     tau_max_s: float = 8.0
     """Gated filter: upper bound of the adaptive ``tau`` in s (heavy translation). Default 8 s."""
@@ -210,6 +212,11 @@ class FilterParams:
     aiding_accel_tau_s: float = 0.2
     """Gated filter: low-pass time constant of the accelerations differentiated from airspeed and
     velocity (s). Default 0.2 s."""
+
+    gnss_max_latency_s: float = 0.2
+    """Gated filter: the longest delay of a GNSS velocity behind the IMU (s), from the receiver's data sheet
+    (50-200 ms is usual). The recovery rule (a heading window the attitude does not explain re-aligns it)
+    allows this times the window's change of acceleration for the shift of a late fix. Default 0.2 s."""
 
     def __post_init__(self) -> None:
         if self.tau_s is not None and not (_finite(self.tau_s) and self.tau_s > 0.0):

@@ -26,7 +26,6 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 
 def _proc_cpu_s(pid: int) -> float:
@@ -48,7 +47,7 @@ def _free_port() -> int:
 
 
 def measure(pure_python: bool, rate_hz: float, duration_s: float, attitude_rate_hz: float) -> dict:
-    from sim.virtual_fc import VirtualFlightController, synthetic_source
+    from gyrovert.sim.virtual_fc import VirtualFlightController, synthetic_source
 
     port = _free_port()
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
@@ -57,7 +56,7 @@ def measure(pure_python: bool, rate_hz: float, duration_s: float, attitude_rate_
         env["GYROVERT_PURE_PYTHON"] = "1"
     source = synthetic_source("wobble", duration_s, rate_hz, seed=1)
     t_start = time.monotonic()
-    bridge = subprocess.Popen([sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect",
+    bridge = subprocess.Popen([sys.executable, "-m", "gyrovert.mavlink_bridge.cli", "bridge", "--connect",
                                f"udpin:127.0.0.1:{port}", "--attitude-rate-hz", str(attitude_rate_hz),
                                "--imu-rate-hz", str(rate_hz), "--status-interval-s", "0",
                                "--kernel", "python" if pure_python else "numba"],

@@ -60,12 +60,12 @@ def run_one(name: str, args: list[str], tmp: Path, flight: str) -> dict:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     stats_path = tmp / f"{port}.json"
-    bridge = subprocess.Popen([sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect",
+    bridge = subprocess.Popen([sys.executable, "-m", "gyrovert.mavlink_bridge.cli", "bridge", "--connect",
                                f"udpin:127.0.0.1:{port}", "--stats-file", str(stats_path), "--status-interval-s", "1"],
                               env=ENV, cwd=ROOT, stderr=subprocess.DEVNULL)
     time.sleep(0.8)
     att_log = tmp / f"{port}.att.csv"
-    subprocess.run([sys.executable, "-m", "mavlink_bridge.cli", "vfc", "--mavlink", f"udpout:127.0.0.1:{port}",
+    subprocess.run([sys.executable, "-m", "gyrovert.mavlink_bridge.cli", "vfc", "--mavlink", f"udpout:127.0.0.1:{port}",
                     "--synthetic", flight, "--duration-s", str(FLIGHT), "--speedup", "2", "--seed", "5",
                     "--quiet", "--attitude-log", str(att_log), *args], env=ENV, cwd=ROOT, check=True,
                    stdout=subprocess.DEVNULL)

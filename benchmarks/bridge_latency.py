@@ -26,7 +26,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
 P99_TARGET_MS = 2.0
 CPU_TARGET = 0.30
@@ -46,9 +45,9 @@ def _proc_rss_mib(pid: int) -> float:
 
 def _stage_costs(n: int = 20000) -> dict[str, float]:
     """Microseconds per call of each stage, in this process (the same code the bridge runs)."""
-    from estimator import ComplementaryFilter, ImuSample
-    from mavlink_bridge.live import decode, encode
-    from mavlink_bridge.live.mav import mavlink, new_parser, pack
+    from gyrovert.estimator import ComplementaryFilter, ImuSample
+    from gyrovert.mavlink_bridge.live import decode, encode
+    from gyrovert.mavlink_bridge.live.mav import mavlink, new_parser, pack
 
     tx, rx = new_parser(1, 1), new_parser(1, 191)
     frames = [pack(tx, mavlink.MAVLink_raw_imu_message(1_000_000 + 1000 * i, 5, -3, -1000, 1, 2, 3, 0, 0, 0, 0, 0))
@@ -83,13 +82,13 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     duration = args.duration_s or (600.0 if args.soak else 60.0)
 
-    from sim.virtual_fc import VirtualFlightController, synthetic_source
+    from gyrovert.sim.virtual_fc import VirtualFlightController, synthetic_source
 
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    bridge = subprocess.Popen([sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect",
+    bridge = subprocess.Popen([sys.executable, "-m", "gyrovert.mavlink_bridge.cli", "bridge", "--connect",
                                f"udpin:127.0.0.1:{port}", "--attitude-rate-hz", "0", "--imu-rate-hz",
                                str(args.rate_hz), "--status-interval-s", "0", "--log-format", "json",
                                "--kernel", "numba"],  # GYROVERT_PURE_PYTHON=1 still forces the Python kernel
@@ -125,7 +124,7 @@ def main(argv=None) -> int:
     cpu = (warm[-1][1] - warm[0][1]) / (warm[-1][0] - warm[0][0]) if len(warm) > 1 else float("nan")
     sent = report.counts.get("imu_sent", 0)
     p50, p99, pmax = (np.percentile(lat, 50), np.percentile(lat, 99), lat.max()) if lat.size else (np.nan,) * 3
-    import estimator
+    from gyrovert import estimator
 
     print(f"\nestimator kernel: {estimator.backend()} (GYROVERT_PURE_PYTHON=1 for the Python one)")
     print(f"bridge latency, IMU {report.imu_rate_hz:g} Hz for {duration:.0f} s: {sent} RAW_IMU sent, "

@@ -20,10 +20,9 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
-from estimator import FilterParams, estimate, estimate_offline, metrics, quaternion  # noqa: E402
-from mavlink_bridge.files.broad import load_broad_trial  # noqa: E402
+from gyrovert.estimator import FilterParams, estimate, estimate_offline, metrics, quaternion  # noqa: E402
+from gyrovert.mavlink_bridge.files.broad import load_broad_trial  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "broad"
 TUNE = ["01_undisturbed_slow_rotation_A", "06_undisturbed_fast_rotation_A", "15_undisturbed_fast_translation_A",

@@ -4,8 +4,8 @@ Both run in this one process on the same ten real trials (../shared/data/broad, 
 Data 6(7):72, 2021) and are scored with the BROAD metric over the ``movement`` samples: error quaternion
 ``q_err = q_est * inv(q_ref)`` in the earth frame, heading error ``2 atan(|z / w|)``, total error
 ``2 acos(|w|)``. BROAD's reference frame has its north at the local magnetic north, so no declination.
-gyrovert runs in body FRD / NED (the tilt filter :func:`estimator.estimate`, then
-:func:`estimator.heading.estimate_heading`); VQF in BROAD's z-up frames, as it expects.
+gyrovert runs in body FRD / NED (the tilt filter :func:`gyrovert.estimator.estimate`, then
+:func:`gyrovert.estimator.heading.estimate_heading`); VQF in BROAD's z-up frames, as it expects.
 
 TUNE = trials 01, 06, 15, 21, 24 (the parameters were chosen on these); CHECK = 04, 10, 26, 28, 32.
 
@@ -23,11 +23,10 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
-from estimator import estimate, metrics, quaternion  # noqa: E402
-from estimator.heading import HeadingParams, estimate_heading  # noqa: E402
-from mavlink_bridge.files.broad import load_broad_trial  # noqa: E402
+from gyrovert.estimator import estimate, metrics, quaternion  # noqa: E402
+from gyrovert.estimator.heading import HeadingParams, estimate_heading  # noqa: E402
+from gyrovert.mavlink_bridge.files.broad import load_broad_trial  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "broad"
 TUNE = ["01_undisturbed_slow_rotation_A", "06_undisturbed_fast_rotation_A", "15_undisturbed_fast_translation_A",

@@ -34,15 +34,14 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from estimator import FilterParams  # noqa: E402
-from mavlink_bridge.analysis.replay_file import replay_file  # noqa: E402
-from mavlink_bridge.fleet.inputs import find_logs, plan_run  # noqa: E402
-from mavlink_bridge.fleet.runner import Gatherer, run_on_cluster  # noqa: E402
-from mavlink_bridge.fleet.table import write_table  # noqa: E402
-from mavlink_bridge.fleet.task import Settings, content_hash  # noqa: E402
+from gyrovert.estimator import FilterParams  # noqa: E402
+from gyrovert.mavlink_bridge.analysis.replay_file import replay_file  # noqa: E402
+from gyrovert.mavlink_bridge.fleet.inputs import find_logs, plan_run  # noqa: E402
+from gyrovert.mavlink_bridge.fleet.runner import Gatherer, run_on_cluster  # noqa: E402
+from gyrovert.mavlink_bridge.fleet.table import write_table  # noqa: E402
+from gyrovert.mavlink_bridge.fleet.task import Settings, content_hash  # noqa: E402
 
 SHIPPED = ("ardupilot/arducopter_hexa_gentle.bin", "ardupilot/arduplane_1s.BIN", "px4/sample.ulg",
            "tlog/apm_copter_40min.tlog")
@@ -128,7 +127,7 @@ def measure(folder: Path, workers: int, out: Path, repeats: int, with_replay: bo
     both see the same moments of a shared machine."""
     from contextlib import ExitStack
 
-    from mavlink_bridge.fleet.runner import open_client
+    from gyrovert.mavlink_bridge.fleet.runner import open_client
 
     paths = [f.path for f in find_logs([folder])[0]]
     res: dict = {"n": len(paths), "fleet_wall": [], "fleet_cpu": [], "replay_wall": [], "replay_cpu": [],

@@ -11,7 +11,6 @@ Not a test: it prints tables. Times are the best of a few repeats (wall clock, a
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -19,12 +18,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
-from estimator import FilterParams  # noqa: E402
-from mavlink_bridge.analysis.report import replay_log  # noqa: E402
-from mavlink_bridge.logs import open_with_pymavlink, read_log  # noqa: E402
-from mavlink_bridge.logs.dataflash import write_dataflash  # noqa: E402
+from gyrovert.estimator import FilterParams  # noqa: E402
+from gyrovert.mavlink_bridge.analysis.report import replay_log  # noqa: E402
+from gyrovert.mavlink_bridge.logs import open_with_pymavlink, read_log  # noqa: E402
+from gyrovert.mavlink_bridge.logs.dataflash import write_dataflash  # noqa: E402
 
 LOGS = [
     ("px4/sample.ulg", None),
@@ -77,7 +75,7 @@ def shipped_logs(repeats: int) -> None:
         n = len(log.imu) + (len(log.reference) if log.reference is not None else 0)
         size = path.stat().st_size / 1e6
         if types is None:
-            from mavlink_bridge.logs.ulog import TOPICS
+            from gyrovert.mavlink_bridge.logs.ulog import TOPICS
 
             full = best_of(lambda path=path: pyulog_read(path), repeats)
             filt = best_of(lambda path=path: pyulog_read(path, TOPICS), repeats)

@@ -33,10 +33,9 @@ from typing import NamedTuple
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
-import estimator  # noqa: E402
-from estimator import ComplementaryFilter, estimate  # noqa: E402
+from gyrovert import estimator  # noqa: E402
+from gyrovert.estimator import ComplementaryFilter, estimate  # noqa: E402
 
 RATE_HZ = 400.0
 G = 9.80665
@@ -143,7 +142,7 @@ def vqf_update_alone(gyro, accel):
 def gyrovert_step_directly(t, gyro, accel):
     """What update() calls for a float64 row, called without it (private names: a floor, not an API): the
     compiled step and the Attitude record, without the method's argument checks."""
-    from estimator.types import Attitude
+    from gyrovert.estimator.types import Attitude
 
     f = ComplementaryFilter()
     step, buf, nan, new = f._step_rows, f._buf, float("nan"), tuple.__new__

@@ -23,12 +23,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(ROOT))
 
-from estimator import FilterParams, estimate  # noqa: E402
-from mavlink_bridge.analysis.noise import analyse, config_text  # noqa: E402
-from mavlink_bridge.analysis.scoring import score_against_reference  # noqa: E402
-from mavlink_bridge.cli.filter_options import load_filter_config  # noqa: E402
+from gyrovert.estimator import FilterParams, estimate  # noqa: E402
+from gyrovert.mavlink_bridge.analysis.noise import analyse, config_text  # noqa: E402
+from gyrovert.mavlink_bridge.analysis.scoring import score_against_reference  # noqa: E402
+from gyrovert.mavlink_bridge.cli.filter_options import load_filter_config  # noqa: E402
 
 DATA = ROOT.parent / "shared" / "data" / "broad"
 # The project's split (README, "Accuracy"): the five trials the filter was first built on are the TUNE half.
@@ -40,8 +39,8 @@ SHIPPED = ["flight_logs/px4/sample.ulg", "flight_logs/ardupilot/arducopter_hexa_
 
 
 def _records():
-    from mavlink_bridge.files.broad import load_broad_trial
-    from mavlink_bridge.logs import read_log
+    from gyrovert.mavlink_bridge.files.broad import load_broad_trial
+    from gyrovert.mavlink_bridge.logs import read_log
 
     for half, names in (("TUNE", TUNE_HALF), ("CHECK", CHECK_HALF)):
         for name in names:

@@ -91,7 +91,8 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
     measured. ``initial_state`` resumes from a saved :class:`FilterState` (split-and-resume equals one run).
     ``backend``: None / "auto" (compiled when numba is installed), "python" or "numba"; the same numbers.
     ``mag`` (N, 3), body FRD, any unit, NaN where not measured: the heading stage
-    (:mod:`estimator.heading`, ``heading_params``) then corrects the yaw of ``q``; roll and pitch are unchanged.
+    (:mod:`gyrovert.estimator.heading`, ``heading_params``) then corrects the yaw of ``q``; roll and pitch
+    are unchanged.
     """
     params = params if params is not None else _DEFAULT_PARAMS
     t = np.asarray(t_s, dtype=float).reshape(-1)

@@ -72,7 +72,7 @@ def state_to_vector(state: FilterState, coef: K.Coefficients) -> list[float]:
 
 
 def state_memory(state: FilterState) -> dict[str, tuple[float, ...]]:
-    """A named view of ``state.memory``: slot group name (see ``estimator.kernel.STATE_LAYOUT``) -> values."""
+    """A named view of ``state.memory``: slot group name (see ``gyrovert.estimator.kernel.STATE_LAYOUT``) -> values."""
     if state.memory is None:
         return {}
     return {name: tuple(state.memory[first - K.S_IW:first - K.S_IW + size])
@@ -122,7 +122,7 @@ class ComplementaryFilter:
     def __init__(self, params: FilterParams | None = None, *, backend: str | None = None,
                  **overrides: object) -> None:
         """``backend``: None / "auto" (the compiled kernel when numba is installed, unless
-        GYROVERT_PURE_PYTHON=1), "python" or "numba" (see :func:`estimator.backend`); same numbers."""
+        GYROVERT_PURE_PYTHON=1), "python" or "numba" (see :func:`gyrovert.estimator.backend`); same numbers."""
         if params is None:
             params = FilterParams(**overrides)
         elif overrides:

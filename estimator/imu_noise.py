@@ -1,6 +1,6 @@
 """The noise of a whole IMU from a static record, and the time constant it calls for (eqs. 5-7).
 
-Six Allan analyses (:mod:`estimator.allan`), one per gyro and accelerometer axis, then the paper's
+Six Allan analyses (:mod:`gyrovert.estimator.allan`), one per gyro and accelerometer axis, then the paper's
 tuning. The tilt of a level vehicle is seen by the horizontal axes: roll by gyro x and
 accelerometer y, pitch by gyro y and accelerometer x. The vertical axes hardly enter eq. (6), so
 the tuning uses the RMS of the x and y figures.

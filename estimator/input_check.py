@@ -163,7 +163,7 @@ def _smooth(x: np.ndarray, n: int) -> np.ndarray:
 
 
 def rest_mask(t_s: np.ndarray, gyro: np.ndarray, accel: np.ndarray, window_s: float = 1.0) -> np.ndarray:
-    """(N,) bool: samples in 1-s windows that are quiet (as :mod:`estimator.stillness` finds them) and whose
+    """(N,) bool: samples in 1-s windows that are quiet (as :mod:`gyrovert.estimator.stillness` finds them) and whose
     accelerometer spread is below 2 % of its norm (so that a record in constant motion has no "rest").
     Unit-free: the spreads are compared with the record's own, and with the norm."""
     from .stillness import window_stats

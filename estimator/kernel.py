@@ -1018,7 +1018,7 @@ def record(s, i: int, q_out, rates_out, bias_out, diag_out) -> None:
 
 
 def run_batch(s, c, t, gyro, accel, airspeed, vel, q_out, rates_out, bias_out, diag_out) -> None:
-    """The batch loop of :func:`estimator.estimate` (compiled; Python runs the same steps in batch.py)."""
+    """The batch loop of :func:`gyrovert.estimator.estimate` (compiled; Python runs the same steps in batch.py)."""
     for i in range(t.shape[0]):
         step(s, c, t[i], gyro[i, 0], gyro[i, 1], gyro[i, 2], accel[i, 0], accel[i, 1], accel[i, 2],
              airspeed[i], vel[i, 0], vel[i, 1], vel[i, 2])
@@ -1026,7 +1026,7 @@ def run_batch(s, c, t, gyro, accel, airspeed, vel, q_out, rates_out, bias_out, d
 
 
 def attitude_tuple(s, t: float, sigma: float):
-    """What an :class:`~estimator.Attitude` holds after a step, in the layout of ``estimator.types`` (R_*)."""
+    """What an :class:`~estimator.Attitude` holds after a step, in the layout of ``gyrovert.estimator.types`` (R_*)."""
     roll, pitch, yaw = to_euler(s[S_QW], s[S_QX], s[S_QY], s[S_QZ])
     return (t if math.isfinite(t) else s[S_T], s[S_QW], s[S_QX], s[S_QY], s[S_QZ], roll, pitch, yaw,
             s[S_WX], s[S_WY], s[S_WZ], int(s[S_STATUS]), s[S_WEIGHT], s[S_TILT_ERR], s[S_BX], s[S_BY], s[S_BZ],

@@ -2,7 +2,7 @@
 
 A thin wrapper: :class:`~estimator.ComplementaryFilter` gives the attitude, :class:`~estimator.heading.HeadingFilter`
 turns it about the NED vertical so that its heading follows the magnetometer. Roll and pitch are the tilt
-filter's, unchanged; :func:`estimator.estimate` with ``mag=`` gives the same numbers for a whole record.
+filter's, unchanged; :func:`gyrovert.estimator.estimate` with ``mag=`` gives the same numbers for a whole record.
 """
 
 from __future__ import annotations

@@ -60,7 +60,7 @@ class FilterParams:
     gyro_arw_rad_sqrt_s: float | None = None
     """Gyro angle random walk ``N_ARW`` in rad/sqrt(s) (white rate-noise density). With
     ``accel_vrw_m_s_sqrt_s`` it sets ``tau`` by eq. (7) and the predicted error by eq. (6).
-    Default: unknown (None). Convert datasheet units with :mod:`estimator.tuning`."""
+    Default: unknown (None). Convert datasheet units with :mod:`gyrovert.estimator.tuning`."""
 
     accel_vrw_m_s_sqrt_s: float | None = None
     """Accelerometer velocity random walk ``V_VRW`` in m/s/sqrt(s) (theory sec. 1). Default: None."""

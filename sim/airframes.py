@@ -18,7 +18,7 @@ the manoeuvres listed for it. Measured, and why some are not flown:
   pilot recovers), the take-off of the c182 (full throttle on the runway, it does not move).
 * ``F450`` (the quadcopter) loads, but its own flight-control file reads ``sensor/imu/gyroZ_rps`` from a
   sensor system that is not shipped; it is flown here through its per-motor inputs
-  (``fcs/cmd??_ext_nd``) by :mod:`sim.multicopter` instead.
+  (``fcs/cmd??_ext_nd``) by :mod:`gyrovert.sim.multicopter` instead.
 
 The TUNE / CHECK split is by airframe (fixed, documented in the README): tune on the TUNE half, report the
 CHECK half; a change that helps one and hurts the other is rejected. The F450 is the only multicopter, so
@@ -46,7 +46,7 @@ class Airframe:
     name: str
     """JSBSim model directory in the wheel (``aircraft/NAME``)."""
     kind: str
-    """``plane`` (the loops of :mod:`sim.autopilot`) or ``multicopter`` (:mod:`sim.multicopter`)."""
+    """``plane`` (the loops of :mod:`gyrovert.sim.autopilot`) or ``multicopter`` (:mod:`gyrovert.sim.multicopter`)."""
     split: str
     """``tune`` or ``check`` (the multicopter: ``both``, split by seed)."""
     description: str

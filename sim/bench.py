@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from estimator import Estimate, FilterParams
+from gyrovert.estimator import Estimate, FilterParams
 
 from . import references
 from .aiding import Aiding, AidingModel, simulate_aiding
@@ -20,8 +20,8 @@ __all__ = ["BenchResult", "run_bench", "ESTIMATORS"]
 
 ESTIMATORS = ("gyrovert", "gyrovert_aided", "plain", "vqf", "fusion", "accel_only", "gyrovert_9d")
 """Columns of the report, in order: gyrovert unaided and aided by the bench's airspeed and GPS velocity,
-the plain filter, the references, accelerometer-only tilt, and
-``gyrovert_9d`` is the aided filter with the simulated magnetometer (:mod:`sim.mag_model`) and the heading stage."""
+the plain filter, the references, accelerometer-only tilt, and ``gyrovert_9d``: the aided filter with the
+simulated magnetometer (:mod:`gyrovert.sim.mag_model`) and the heading stage."""
 
 
 @dataclass
@@ -102,8 +102,8 @@ def _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed: int) -> 
     the model's own field: the heading is true heading)."""
     import math
 
-    import estimator
-    from estimator.heading import HeadingParams
+    from gyrovert import estimator
+    from gyrovert.estimator.heading import HeadingParams
 
     from .mag_model import MagnetometerModel, simulate_magnetometer
 

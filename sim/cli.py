@@ -15,7 +15,7 @@ import math
 import sys
 from pathlib import Path
 
-from mavlink_bridge.cli.common import (
+from gyrovert.mavlink_bridge.cli.common import (
     EXIT_INPUT,
     check_outputs,
     existing_file,
@@ -24,8 +24,8 @@ from mavlink_bridge.cli.common import (
     instance_or_legacy,
     positive_float,
 )
-from mavlink_bridge.cli.filter_options import add_filter_arguments, params_from_args
-from mavlink_bridge.live.connection import link_kind
+from gyrovert.mavlink_bridge.cli.filter_options import add_filter_arguments, params_from_args
+from gyrovert.mavlink_bridge.live.connection import link_kind
 
 PROG = "gyrovert sim"
 HELP = "fly a manoeuvre in JSBSim with a realistic IMU and score the estimators against the truth"
@@ -102,9 +102,9 @@ def print_scores(report: dict, stream=None) -> None:
 
 def write_outputs(result, out: Path, plot: bool = True) -> dict:
     """The five files of a run; returns the report written to report.json."""
-    from mavlink_bridge.files.csvio import write_estimate_csv, write_imu_csv, write_reference_csv
-    from mavlink_bridge.files.jsonio import write_json
-    from mavlink_bridge.samples import ImuTable
+    from gyrovert.mavlink_bridge.files.csvio import write_estimate_csv, write_imu_csv, write_reference_csv
+    from gyrovert.mavlink_bridge.files.jsonio import write_json
+    from gyrovert.mavlink_bridge.samples import ImuTable
 
     out.mkdir(parents=True, exist_ok=True)
     imu = result.imu
@@ -154,7 +154,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"gyrovert sim: bad option: {exc}", file=sys.stderr)
         return 2
 
-    from mavlink_bridge.cli.progress import ProgressBar
+    from gyrovert.mavlink_bridge.cli.progress import ProgressBar
 
     from .bench import run_bench
     from .jsbsim_adapter import TrimError

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from estimator import quaternion
+from gyrovert.estimator import quaternion
 
 from .autopilot import Autopilot
 from .jsbsim_adapter import FlightState, JsbsimAircraft

@@ -14,7 +14,7 @@ attaches carry jitter (Gaussian, clipped to +-0.4 of a period so they stay order
 samples are dropped.
 
 The noise figures are given in the datasheet's own units in :class:`Datasheet` and converted with
-:mod:`estimator.tuning`, so a reader can check each number against the PDF.
+:mod:`gyrovert.estimator.tuning`, so a reader can check each number against the PDF.
 """
 
 from __future__ import annotations
@@ -24,8 +24,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from estimator import tuning
-from estimator.constants import STANDARD_GRAVITY_M_S2
+from gyrovert.estimator import tuning
+from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
 
 __all__ = ["Datasheet", "ImuErrorModel", "ImuRecord", "PRESETS", "preset", "simulate_imu"]
 
@@ -63,7 +63,7 @@ class Datasheet:
     accel_lsb_per_g: float
 
     def to_model(self, **overrides: object) -> ImuErrorModel:
-        """The SI error model, converted with :mod:`estimator.tuning`."""
+        """The SI error model, converted with :mod:`gyrovert.estimator.tuning`."""
         g0 = STANDARD_GRAVITY_M_S2
         model = ImuErrorModel(
             name=self.name,

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from estimator.constants import STANDARD_GRAVITY_M_S2
+from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
 
 __all__ = ["FT_TO_M", "KT_TO_M_S", "FlightState", "JsbsimAircraft", "TrimError", "jsbsim_version"]
 

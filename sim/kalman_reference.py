@@ -24,8 +24,8 @@ import math
 import numpy as np
 from filterpy.kalman import KalmanFilter
 
-from estimator import STANDARD_GRAVITY_M_S2, accel_tilt_array
-from estimator.allan import BIAS_INSTABILITY_FACTOR
+from gyrovert.estimator import STANDARD_GRAVITY_M_S2, accel_tilt_array
+from gyrovert.estimator.allan import BIAS_INSTABILITY_FACTOR
 
 _INITIAL_TILT_SIGMA_RAD = 0.1
 """The first accelerometer tilt initialises the state, trusted to 0.1 rad (the gain then settles in

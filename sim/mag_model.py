@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from estimator import quaternion
+from gyrovert.estimator import quaternion
 
 __all__ = ["DEFAULT_FIELD_NED_GAUSS", "MagnetPass", "MagnetometerModel", "earth_field_ned_gauss",
            "simulate_magnetometer"]

@@ -1,6 +1,6 @@
-"""The suite's manoeuvre classes, built for any airframe of :mod:`sim.airframes`.
+"""The suite's manoeuvre classes, built for any airframe of :mod:`gyrovert.sim.airframes`.
 
-Same vocabulary as :mod:`sim.scenarios` (a :class:`~sim.scenarios.Plan` of phases, each a command
+Same vocabulary as :mod:`gyrovert.sim.scenarios` (a :class:`~sim.scenarios.Plan` of phases, each a command
 function of the state), parameterised by the airframe's speeds and limits instead of by name:
 
 * planes: ``turn60`` (coordinated level turn at 60 deg bank, 2 g), ``loop`` (a loop at a held load

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from estimator.constants import STANDARD_GRAVITY_M_S2
+from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
 
 from .jsbsim_adapter import FlightState, JsbsimAircraft
 

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from estimator import Status, metrics, quaternion
+from gyrovert.estimator import Status, metrics, quaternion
 
 COLOURS = {"truth": "k", "gyrovert_aided": "C0", "gyrovert": "C9", "plain": "C2", "vqf": "C4", "fusion": "C1",
            "accel_only": "C3"}

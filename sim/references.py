@@ -17,8 +17,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-import estimator
-from estimator import FilterParams, accel_tilt_quaternion_array
+from gyrovert import estimator
+from gyrovert.estimator import FilterParams, accel_tilt_quaternion_array
 
 __all__ = ["REFERENCES", "UnavailableError", "frd_to_flu", "q_up_to_ned", "run_reference", "gyrovert_estimate"]
 

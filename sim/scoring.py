@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from estimator import metrics, quaternion
-from estimator.constants import STANDARD_GRAVITY_M_S2
+from gyrovert.estimator import metrics, quaternion
+from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
 
 __all__ = ["WARMUP_S", "RECOVERY_THRESHOLD_DEG", "score", "bias_floor_deg"]
 

@@ -1,11 +1,12 @@
 """``gyrovert sim suite``: a seeded Monte-Carlo bench over airframes x manoeuvres x sensor conditions.
 
-Each run flies one manoeuvre on one JSBSim airframe (:mod:`sim.airframes`, :mod:`sim.manoeuvres`), draws
+Each run flies one manoeuvre on one JSBSim airframe (:mod:`gyrovert.sim.airframes`,
+:mod:`gyrovert.sim.manoeuvres`), draws
 its sensor conditions from its own seed (an IMU preset and the preset's random errors, IMU jitter and
 gaps, GNSS velocity at 5 or 10 Hz, 50-200 ms late, with dropouts, lagged noisy airspeed), and runs every
 estimator on the identical stream: gyrovert aided (GNSS velocity and airspeed), gyrovert unaided, VQF and
 x-io Fusion. Scores are tilt (inclination) errors against JSBSim's truth after a 5-s warm-up
-(:mod:`sim.scoring`).
+(:mod:`gyrovert.sim.scoring`).
 
 The run list is fixed (:func:`run_list`): every manoeuvre an airframe flies, two seeds each (``full``;
 the quadcopter, in both halves, four), or three short runs (``small``, for the test suite). Seeds come

@@ -1,7 +1,7 @@
 """Fly one suite manoeuvre on one airframe and record the truth at every IMU instant.
 
-The loop of :func:`sim.flight.fly`, for any airframe of :mod:`sim.airframes`: the pilot is the plane
-autopilot (with the loop mode of :class:`sim.manoeuvres.LoopCommand`) or the quadcopter pilot, and it
+The loop of :func:`gyrovert.sim.flight.fly`, for any airframe of :mod:`gyrovert.sim.airframes`: the pilot is the plane
+autopilot (with the loop mode of :class:`gyrovert.sim.manoeuvres.LoopCommand`) or the quadcopter pilot, and it
 acts at every JSBSim step (at least 100 Hz for planes, 400 Hz for the quadcopter, whose rate loops need it).
 """
 
@@ -14,8 +14,8 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from estimator import quaternion
-from estimator.constants import STANDARD_GRAVITY_M_S2
+from gyrovert.estimator import quaternion
+from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
 
 from .airframes import Airframe
 from .autopilot import Autopilot, Command
@@ -29,7 +29,7 @@ __all__ = ["fly_manoeuvre", "PlanePilot"]
 
 
 class PlanePilot:
-    """:class:`sim.autopilot.Autopilot`, plus the loop: elevator PI on the load factor, aileron keeping the
+    """:class:`gyrovert.sim.autopilot.Autopilot`, plus the loop: elevator PI on the load factor, aileron keeping the
     wings level in the loop's plane."""
 
     def __init__(self, airframe: Airframe, dt_s: float, throttle0: float) -> None:

@@ -20,7 +20,7 @@ import math
 import sys
 from pathlib import Path
 
-from mavlink_bridge.cli.common import (
+from gyrovert.mavlink_bridge.cli.common import (
     EXIT_INPUT,
     check_outputs,
     existing_file,
@@ -30,8 +30,8 @@ from mavlink_bridge.cli.common import (
     positive_float,
     probability,
 )
-from mavlink_bridge.cli.filter_options import add_filter_arguments, params_from_args
-from mavlink_bridge.live.connection import link_kind
+from gyrovert.mavlink_bridge.cli.filter_options import add_filter_arguments, params_from_args
+from gyrovert.mavlink_bridge.live.connection import link_kind
 
 PROG = "gyrovert vfc"
 HELP = "virtual flight controller: stream a flight over MAVLink, score gyrovert's ATTITUDE"
@@ -100,7 +100,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _filter_flags(args: argparse.Namespace) -> list[str]:
-    from estimator import FilterParams
+    from gyrovert.estimator import FilterParams
 
     flags = ["--config", str(args.config)] if args.config else []
     for f in dataclasses.fields(FilterParams):
@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def fly_source(source, argv: list[str]) -> int:
-    """Fly ``source`` (a :class:`sim.virtual_fc.SampleSource`) with ``gyrovert vfc`` options given as
+    """Fly ``source`` (a :class:`gyrovert.sim.virtual_fc.SampleSource`) with ``gyrovert vfc`` options given as
     ``argv`` (``gyrovert sim SCENARIO --mavlink URL`` comes through here)."""
     p = argparse.ArgumentParser(prog="gyrovert vfc")
     add_arguments(p)
@@ -146,7 +146,7 @@ def fly(source, args: argparse.Namespace) -> int:
 
     import numpy as np
 
-    from mavlink_bridge.live.signing import SigningPolicy, load_key_file
+    from gyrovert.mavlink_bridge.live.signing import SigningPolicy, load_key_file
 
     from .virtual_fc import Faults, VirtualFlightController, format_score, score
 
@@ -171,7 +171,7 @@ def fly(source, args: argparse.Namespace) -> int:
     url = args.mavlink
     stats_path = None
     if args.run_bridge:
-        from mavlink_bridge.live.connection import free_udp_port
+        from gyrovert.mavlink_bridge.live.connection import free_udp_port
 
         port = free_udp_port()
         url = f"udpout:127.0.0.1:{port}"
@@ -182,7 +182,7 @@ def fly(source, args: argparse.Namespace) -> int:
         # the compiled kernel when installed (the demo plays the flight 8x faster than real time); a
         # --bridge-arg=--kernel=... given by the user comes later and wins
         kernel = ["--kernel", "numba"] if importlib.util.find_spec("numba") is not None else []
-        cmd = [sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect", f"udpin:127.0.0.1:{port}",
+        cmd = [sys.executable, "-m", "gyrovert.mavlink_bridge.cli", "bridge", "--connect", f"udpin:127.0.0.1:{port}",
                "--stats-file", str(stats_path), "--status-interval-s", "5", *kernel,
                *_filter_flags(args), *args.bridge_arg]
         if args.signing_key_file:
@@ -223,11 +223,11 @@ def fly(source, args: argparse.Namespace) -> int:
     if stats_path is not None and stats_path.exists():
         sc["bridge"] = json.loads(stats_path.read_text())
     if args.report_json:
-        from mavlink_bridge.files.jsonio import write_json
+        from gyrovert.mavlink_bridge.files.jsonio import write_json
 
         write_json(args.report_json, sc)
     if args.attitude_log:
-        from estimator import metrics
+        from gyrovert.estimator import metrics
 
         err = np.degrees(metrics.inclination_error_rad(report.att_q, source.q_true[report.att_idx]))
         data = np.column_stack([source.t_s[report.att_idx], report.att_q, err, report.att_latency_s * 1e3])

@@ -37,8 +37,8 @@ from pathlib import Path
 
 import numpy as np
 
-from estimator import STANDARD_GRAVITY_M_S2, quaternion
-from mavlink_bridge.analysis.scoring import inclination_stats, nearest_indices
+from gyrovert.estimator import STANDARD_GRAVITY_M_S2, quaternion
+from gyrovert.mavlink_bridge.analysis.scoring import inclination_stats, nearest_indices
 
 __all__ = ["SampleSource", "Faults", "VirtualFlightController", "FlightReport", "score", "format_score",
            "synthetic_source", "SYNTHETIC_FLIGHTS", "source_from_csv", "source_from_bench", "source_from_log"]
@@ -90,7 +90,7 @@ class SampleSource:
 def source_from_csv(imu_csv: str | Path, truth_csv: str | Path) -> SampleSource:
     """A source from the CSV contract: ``imu.csv`` (t, gyro, accel, optional airspeed, vn/ve/vd) and a
     truth file ``t,qw,qx,qy,qz`` (the JSBSim bench writes both); truth is taken at the nearest time."""
-    from mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
+    from gyrovert.mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
 
     table, _ = read_imu_csv(imu_csv)
     t_ref, q_ref, _, _ = read_attitude_csv(truth_csv)
@@ -102,10 +102,11 @@ def source_from_csv(imu_csv: str | Path, truth_csv: str | Path) -> SampleSource:
 
 
 def source_from_log(path: str | Path, imu: int = 0) -> SampleSource:
-    """A source from a recorded autopilot log (ArduPilot .bin, .tlog, PX4 .ulg; :func:`mavlink_bridge.logs.read_log`):
+    """A source from a recorded autopilot log (ArduPilot .bin, .tlog, PX4 .ulg;
+    :func:`gyrovert.mavlink_bridge.logs.read_log`):
     its IMU and aiding, scored against the autopilot's own attitude estimate (nearest in time, NaN where
     the log has none within 50 ms)."""
-    from mavlink_bridge.logs import read_log
+    from gyrovert.mavlink_bridge.logs import read_log
 
     log = read_log(path, imu=imu)
     tab = log.imu
@@ -121,7 +122,7 @@ def source_from_log(path: str | Path, imu: int = 0) -> SampleSource:
 
 
 def source_from_bench(result) -> SampleSource:
-    """A source from a JSBSim bench run (:func:`sim.bench.run_bench`): the IMU samples that reached the
+    """A source from a JSBSim bench run (:func:`gyrovert.sim.bench.run_bench`): the IMU samples that reached the
     estimator, their truth, and the airspeed / GPS velocity at the samples that carry one."""
     imu, aiding = result.imu, result.aiding
     return SampleSource(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, result.q_true, aiding.airspeed_m_s,
@@ -289,9 +290,9 @@ class VirtualFlightController:
                  compid: int = 1, boot_offset_s: float = 7.0, unix_time: bool = False, forward_url: str | None = None,
                  baud: int = 115200, accept_unknown_streams: bool = False,
                  default_rate_hz: float = 1.0, linger_s: float = 0.5, seed: int = 0, log=None) -> None:
-        from mavlink_bridge.live.connection import open_link
-        from mavlink_bridge.live.mav import mavlink, new_parser
-        from mavlink_bridge.live.signing import SigningPolicy, enable_signing
+        from gyrovert.mavlink_bridge.live.connection import open_link
+        from gyrovert.mavlink_bridge.live.mav import mavlink, new_parser
+        from gyrovert.mavlink_bridge.live.signing import SigningPolicy, enable_signing
 
         if autopilot not in ("ardupilot", "px4"):
             raise ValueError(f"autopilot must be 'ardupilot' or 'px4', got {autopilot!r}")
@@ -395,7 +396,7 @@ class VirtualFlightController:
             self._count("fault_duplicated")
 
     def _pack(self, msg) -> bytes:
-        from mavlink_bridge.live.mav import pack
+        from gyrovert.mavlink_bridge.live.mav import pack
 
         return pack(self.mav, msg)
 
@@ -456,7 +457,7 @@ class VirtualFlightController:
             self.link.lock_peer(addr)  # udpin: answer whoever talks to us
             msgs = self.mav.parse_buffer(data) or []
             if self.link.datagram:
-                from mavlink_bridge.live.mav import reset_parser
+                from gyrovert.mavlink_bridge.live.mav import reset_parser
 
                 reset_parser(self.mav)  # a datagram holds whole frames: never carry a fragment over
             for m in msgs:
@@ -679,7 +680,7 @@ def _held_values(mag: np.ndarray | None, n: int) -> np.ndarray:
 def score(report: FlightReport, source: SampleSource, params=None, *, after_s: float | None = None) -> dict:
     """Inclination error (deg) of gyrovert through MAVLink, of the same samples replayed offline, and of
     accelerometer-only tilt, all at the samples gyrovert answered (and after ``after_s`` flight time)."""
-    from estimator import FilterParams, accel_tilt_quaternion_array, estimate, metrics
+    from gyrovert.estimator import FilterParams, accel_tilt_quaternion_array, estimate, metrics
 
     params = params or FilterParams()
     idx = report.att_idx

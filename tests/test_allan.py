@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from estimator import FilterParams, allan, estimate, stillness, tuning
-from estimator.imu_noise import identify_imu_noise, tilt_tuning
+from gyrovert.estimator import FilterParams, allan, estimate, stillness, tuning
+from gyrovert.estimator.imu_noise import identify_imu_noise, tilt_tuning
 from tests.support.synth import G, noisy_static_imu, static_record
 
 RATE_HZ = 100.0

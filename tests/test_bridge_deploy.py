@@ -8,7 +8,7 @@ import shlex
 import tomllib
 from pathlib import Path
 
-from mavlink_bridge.cli.bridge import add_arguments, bridge_params_from_args, options_from_args
+from gyrovert.mavlink_bridge.cli.bridge import add_arguments, bridge_params_from_args, options_from_args
 
 DEPLOY = Path(__file__).resolve().parent.parent / "mavlink_bridge" / "live" / "deploy"
 

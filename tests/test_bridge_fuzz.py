@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from mavlink_bridge.live.mav import mavlink, new_parser, pack
+from gyrovert.mavlink_bridge.live.mav import mavlink, new_parser, pack
 from tests.support.bridge_harness import BridgeProcess
 
 N_FRAMES = 10_000

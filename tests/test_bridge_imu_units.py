@@ -12,9 +12,9 @@ import time
 import numpy as np
 import pytest
 
-from mavlink_bridge.live.decode import PROFILES
-from mavlink_bridge.live.imu_units_monitor import ImuUnitMonitor
-from mavlink_bridge.live.mav import mavlink, new_parser, pack
+from gyrovert.mavlink_bridge.live.decode import PROFILES
+from gyrovert.mavlink_bridge.live.imu_units_monitor import ImuUnitMonitor
+from gyrovert.mavlink_bridge.live.mav import mavlink, new_parser, pack
 from tests.support.bridge_harness import BridgeProcess
 
 G = 9.80665

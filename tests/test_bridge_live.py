@@ -12,9 +12,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from mavlink_bridge.files.csvio import write_imu_csv
-from mavlink_bridge.samples import ImuTable
-from sim.virtual_fc import synthetic_source
+from gyrovert.mavlink_bridge.files.csvio import write_imu_csv
+from gyrovert.mavlink_bridge.samples import ImuTable
+from gyrovert.sim.virtual_fc import synthetic_source
 from tests.support.bridge_harness import ENV, ROOT, BridgeProcess, gyrovert, run_vfc
 
 

@@ -16,8 +16,8 @@ import sys
 import numpy as np
 import pytest
 
-from estimator import quaternion
-from sim.virtual_fc import synthetic_source
+from gyrovert.estimator import quaternion
+from gyrovert.sim.virtual_fc import synthetic_source
 from tests.support.bridge_harness import ENV, ROOT, BridgeProcess, free_udp_port
 
 mavsdk = pytest.importorskip("mavsdk")
@@ -57,7 +57,7 @@ def test_mavsdk_sees_gyrovert_attitude_from_component_191(tmp_path):
 
     def start_flight():
         return subprocess.Popen(
-            [sys.executable, "-m", "mavlink_bridge.cli", "vfc", "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
+            [sys.executable, "-m", "gyrovert.mavlink_bridge.cli", "vfc", "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
              "--forward", f"udpout:127.0.0.1:{gcs}", "--synthetic", "wobble", "--duration-s", str(DURATION_S),
              "--quiet"], env=ENV, cwd=ROOT, stdout=subprocess.DEVNULL)
 

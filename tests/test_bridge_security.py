@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from mavlink_bridge.live.signing import SigningPolicy, key_from_text, load_key_file
+from gyrovert.mavlink_bridge.live.signing import SigningPolicy, key_from_text, load_key_file
 from tests.support.bridge_harness import ENV, ROOT, BridgeProcess, run_vfc
 
 PASSPHRASE = "correct horse battery staple"
@@ -67,7 +67,7 @@ def test_required_signing_drops_and_counts_unsigned_and_bad_signatures(tmp_path,
 
 SPOOFER = r"""
 import json, socket, sys, time
-from mavlink_bridge.live.mav import mavlink, new_parser, pack
+from gyrovert.mavlink_bridge.live.mav import mavlink, new_parser, pack
 port, seconds = int(sys.argv[1]), float(sys.argv[2])
 sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
 sock.bind(("127.0.0.1", 0)); sock.setblocking(False)
@@ -107,7 +107,7 @@ def _locked_on(bridge) -> list | None:
 def test_spoofed_imu_from_other_sources_is_ignored_and_counted(tmp_path):
     bridge = BridgeProcess(tmp_path)
     vfc = subprocess.Popen(
-        [sys.executable, "-m", "mavlink_bridge.cli", "vfc", "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
+        [sys.executable, "-m", "gyrovert.mavlink_bridge.cli", "vfc", "--mavlink", f"udpout:127.0.0.1:{bridge.port}",
          "--synthetic", "wobble", "--duration-s", "6", "--speedup", "1.5", "--quiet",
          "--report-json", str(tmp_path / "r.json")], env=ENV, cwd=ROOT, stdout=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 30.0  # the real autopilot's heartbeat comes first: wait until the bridge has it

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mavlink_bridge.live import link_budget
+from gyrovert.mavlink_bridge.live import link_budget
 from tests.support.bridge_harness import ENV, ROOT, BridgeProcess, gyrovert
 
 

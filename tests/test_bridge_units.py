@@ -7,12 +7,12 @@ import math
 
 import pytest
 
-from estimator import STANDARD_GRAVITY_M_S2, ComplementaryFilter
-from mavlink_bridge.cli.bridge import add_arguments, bridge_params_from_args, options_from_args
-from mavlink_bridge.live import decode, encode
-from mavlink_bridge.live.mav import mavlink, new_parser, pack
-from mavlink_bridge.live.stream_request import MAX_TRIES, StreamRequester
-from mavlink_bridge.live.timebase import UNIX_THRESHOLD_US, ClockVerdict, SampleClock
+from gyrovert.estimator import STANDARD_GRAVITY_M_S2, ComplementaryFilter
+from gyrovert.mavlink_bridge.cli.bridge import add_arguments, bridge_params_from_args, options_from_args
+from gyrovert.mavlink_bridge.live import decode, encode
+from gyrovert.mavlink_bridge.live.mav import mavlink, new_parser, pack
+from gyrovert.mavlink_bridge.live.stream_request import MAX_TRIES, StreamRequester
+from gyrovert.mavlink_bridge.live.timebase import UNIX_THRESHOLD_US, ClockVerdict, SampleClock
 
 TX = new_parser(1, 1)
 
@@ -128,7 +128,7 @@ def test_config_file_sets_options_and_filter_table_command_line_wins(tmp_path):
 
 
 def test_bad_urls_are_refused_with_the_expected_form():
-    from mavlink_bridge.live.connection import LinkError, open_link
+    from gyrovert.mavlink_bridge.live.connection import LinkError, open_link
 
     for url in ("udpin:localhost", "carrier-pigeon:1", "udpout:host:99999"):
         with pytest.raises(LinkError, match="expected"):
@@ -136,7 +136,7 @@ def test_bad_urls_are_refused_with_the_expected_form():
 
 
 def test_bridge_command_rejects_bad_options_without_starting(tmp_path, capsys):
-    from mavlink_bridge.cli import main
+    from gyrovert.mavlink_bridge.cli import main
 
     assert main(["bridge", "--connect", "udpin:nohost"]) == 2
     assert "expected HOST:PORT" in capsys.readouterr().err
@@ -155,7 +155,7 @@ def test_json_log_lines_and_clean_exit_after_duration(tmp_path):
 
     from tests.support.bridge_harness import ENV, ROOT, free_udp_port
 
-    res = subprocess.run([sys.executable, "-m", "mavlink_bridge.cli", "bridge", "--connect",
+    res = subprocess.run([sys.executable, "-m", "gyrovert.mavlink_bridge.cli", "bridge", "--connect",
                           f"udpin:127.0.0.1:{free_udp_port()}", "--duration-s", "1.2", "--status-interval-s", "0.5",
                           "--log-format", "json"], capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=30)
     assert res.returncode == 0

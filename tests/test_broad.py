@@ -7,10 +7,10 @@ a regression (a sign, a frame, a unit) moves these by degrees.
 import numpy as np
 import pytest
 
-from estimator import FilterParams, estimate
-from mavlink_bridge.analysis.scoring import score_against_reference
-from mavlink_bridge.files.broad import load_broad_trial
-from mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
+from gyrovert.estimator import FilterParams, estimate
+from gyrovert.mavlink_bridge.analysis.scoring import score_against_reference
+from gyrovert.mavlink_bridge.files.broad import load_broad_trial
+from gyrovert.mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
 from tests.support.paths import ROOT
 
 PLAIN_TAU2_RMSE_DEG = {  # measured 0.71, 1.22, 14.32, 10.12, 1.16
@@ -96,7 +96,7 @@ CHECK_OFFLINE_MAX_DEG = {
 
 @pytest.fixture(scope="module")
 def gated_scores():
-    from estimator import estimate_offline
+    from gyrovert.estimator import estimate_offline
     from tests.support.paths import shared_data_file
 
     scores = {}

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from mavlink_bridge.files.csvio import OUTPUT_COLUMNS
+from gyrovert.mavlink_bridge.files.csvio import OUTPUT_COLUMNS
 from tests.support.cli import run
 from tests.support.synth import piecewise_rate_motion
 
@@ -101,8 +101,8 @@ def test_config_file_and_override(imu_csv, tmp_path):
 
 
 def test_readme_parameter_table_is_the_declaration():
-    from mavlink_bridge.cli.filter_options import parameters_markdown
+    from gyrovert.mavlink_bridge.cli.filter_options import parameters_markdown
     from tests.support.paths import ROOT
 
     assert parameters_markdown() in (ROOT / "README.md").read_text(), \
-        "README's parameter table is stale: paste the output of python -m mavlink_bridge.cli.filter_options"
+        "README's parameter table is stale: paste the output of python -m gyrovert.mavlink_bridge.cli.filter_options"

@@ -96,7 +96,7 @@ def test_a_config_with_keys_outside_filter_is_refused_by_replay(text, words, tmp
 
 
 def test_vfc_with_no_bridge_says_what_did_not_come_back(tmp_path):
-    from mavlink_bridge.live.connection import free_udp_port
+    from gyrovert.mavlink_bridge.live.connection import free_udp_port
 
     port = free_udp_port()
     p = run("vfc", "--mavlink", f"udpout:127.0.0.1:{port}", "--synthetic", "wobble", "--duration-s", "2",

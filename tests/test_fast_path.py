@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
-import estimator
-from estimator import Attitude, ComplementaryFilter, FilterParams, estimate, estimate_offline
+from gyrovert import estimator
+from gyrovert.estimator import Attitude, ComplementaryFilter, FilterParams, estimate, estimate_offline
 from tests.support.paths import ROOT
 from tests.support.synth import SWING, piecewise_rate_motion
 

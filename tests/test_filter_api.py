@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from estimator import ComplementaryFilter, FilterParams, FilterState, Status, estimate, quaternion
-from estimator.complementary import replace_memory, state_memory
+from gyrovert.estimator import ComplementaryFilter, FilterParams, FilterState, Status, estimate, quaternion
+from gyrovert.estimator.complementary import replace_memory, state_memory
 from tests.support.synth import SWING, piecewise_rate_motion, static_record
 
 
@@ -179,7 +179,7 @@ def test_bad_parameters_raise_value_error_naming_them(kwargs, word):
 
 
 def test_tau_from_noise_figures_by_eq7():
-    from estimator import tuning
+    from gyrovert.estimator import tuning
 
     arw = tuning.arw_from_deg_s_per_sqrt_hz(2.8e-3)  # ICM-42688: 2.8 mdps/sqrt(Hz)
     vrw = tuning.vrw_from_ug_per_sqrt_hz(70.0)  # 70 ug/sqrt(Hz)
@@ -191,7 +191,7 @@ def test_tau_from_noise_figures_by_eq7():
 
 
 def test_datasheet_conversions():
-    from estimator import tuning
+    from gyrovert.estimator import tuning
 
     assert tuning.arw_from_deg_per_sqrt_h(60.0) == pytest.approx(math.radians(1.0))
     assert tuning.arw_to_deg_per_sqrt_h(tuning.arw_from_deg_per_sqrt_h(0.34)) == pytest.approx(0.34)
@@ -209,7 +209,7 @@ def test_a_short_outage_in_a_turn(plain):
     degrees off) and its norm says so: the attitude is held. With airspeed, the specific force less omega x v is
     gravity again: the tilt is re-initialised from it, right. Forcing a plain re-initialisation (hold_gap_s =
     max_gap_s) takes the apparent vertical."""
-    from estimator import metrics
+    from gyrovert.estimator import metrics
     from tests.support.synth import coordinated_turn
 
     t, gyro, accel, q, airspeed, _ = coordinated_turn(math.radians(45.0), 50.0, 200.0, hold_s=20.0)

@@ -7,8 +7,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from estimator import ComplementaryFilter, FilterParams, estimate
-from sim.virtual_fc import synthetic_source
+from gyrovert.estimator import ComplementaryFilter, FilterParams, estimate
+from gyrovert.sim.virtual_fc import synthetic_source
 
 
 @pytest.mark.parametrize("backend", ["python", "auto"])

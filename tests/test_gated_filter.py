@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from estimator import FilterParams, Status, estimate, metrics, tuning
+from gyrovert.estimator import FilterParams, Status, estimate, metrics, tuning
 from tests.support.synth import G, coordinated_turn, specific_force_frd, static_record
 
 ICM_ARW = tuning.arw_from_deg_s_per_sqrt_hz(2.8e-3)  # ICM-42688 class: 2.8 mdps/sqrt(Hz)
@@ -53,7 +53,7 @@ def test_airspeed_aiding_holds_tilt_through_a_sustained_turn(turn):
 @pytest.mark.parametrize("heading_deg", [0.0, 100.0])
 def test_gps_velocity_aiding_at_5_hz(turn, heading_deg):
     """The filter's yaw starts at 0: the vehicle's real heading (here 0 or 100 degrees) must not matter."""
-    from estimator import quaternion
+    from gyrovert.estimator import quaternion
 
     bank, (t, gyro, accel, q, _airspeed, vel) = turn
     rng = np.random.default_rng(9)
@@ -127,7 +127,7 @@ def test_gate_can_be_switched_off():
 
 def test_offline_equals_online_on_exact_sensors_and_improves_noisy_ones():
     t, gyro, accel, q, airspeed, _ = coordinated_turn(math.radians(30.0), 50.0, 200.0, hold_s=10.0)
-    from estimator import estimate_offline
+    from gyrovert.estimator import estimate_offline
 
     off = estimate_offline(t, gyro, accel, FilterParams(), airspeed_m_s=airspeed)
     on_exact = tilt_deg(estimate(t, gyro, accel, FilterParams(), airspeed_m_s=airspeed), q)
@@ -146,7 +146,7 @@ def test_slow_smooth_rotation_is_not_rest():
     n = int(20 * rate)
     t = np.arange(n) / rate
     pitch = np.radians(2.0) * np.clip(t / 3.0, 0.0, 1.0)
-    from estimator import quaternion
+    from gyrovert.estimator import quaternion
 
     q = quaternion.from_euler_array(np.zeros(n), pitch, np.zeros(n))
     gyro = np.column_stack([np.zeros(n), np.gradient(pitch, t), np.zeros(n)])

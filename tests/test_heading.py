@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from estimator import estimate, metrics, quaternion
-from estimator.heading import (
+from gyrovert.estimator import estimate, metrics, quaternion
+from gyrovert.estimator.heading import (
     HeadingFilter,
     HeadingParams,
     HeadingSource,
@@ -16,7 +16,7 @@ from estimator.heading import (
     MagCalibration,
     estimate_heading,
 )
-from estimator.nine_axis import NineAxisFilter
+from gyrovert.estimator.nine_axis import NineAxisFilter
 from tests.support.synth import piecewise_rate_motion
 
 # The earth's field in NED at a mid-latitude site, gauss: 0.2 G horizontal towards magnetic north, dip 65 deg
@@ -201,9 +201,10 @@ def test_broad_attached_magnet_heading_beats_vqf_9d(shared_data):
     """BROAD trial 32 (a magnet attached 1 cm from the sensor): VQF 9D's heading RMSE is 7.65 deg here; ours,
     measured at 2.31 deg, must stay below half of that. Trial 04 (undisturbed): VQF 0.73, ours 1.26 (0.96 with
     the tilt kernel before its noise-derived tau floor: the tilt error enters heading about 2x here)."""
-    from mavlink_bridge.files.broad import load_broad_trial
+    from gyrovert.mavlink_bridge.files.broad import load_broad_trial
 
-    for name, limit in (("32_disturbed_attached_magnet_1cm", 3.8), ("04_undisturbed_slow_rotation_with_breaks_A", 1.35)):
+    for name, limit in (("32_disturbed_attached_magnet_1cm", 3.8),
+                        ("04_undisturbed_slow_rotation_with_breaks_A", 1.35)):
         tr = load_broad_trial(shared_data(f"broad/{name}.mat"))
         est = estimate(tr.imu.t_s, tr.imu.gyro_rad_s, tr.imu.accel_m_s2, mag=tr.imu.mag_gauss)
         assert metrics.rmse(_heading_err_deg(est.q, tr.q_ref), tr.movement) < limit, name
@@ -215,7 +216,7 @@ def test_world_magnetic_model_declination_and_the_cli_options(tmp_path):
     import argparse
 
     pytest.importorskip("pygeomag", reason="pygeomag (the World Magnetic Model) is in the test extra")
-    from mavlink_bridge.files.heading_setup import heading_params_for, wmm_declination_deg
+    from gyrovert.mavlink_bridge.files.heading_setup import heading_params_for, wmm_declination_deg
 
     assert wmm_declination_deg(-35.363, 149.165, 584.0) == pytest.approx(12.7, abs=0.3)
     assert wmm_declination_deg(35.67, 140.08, 0.0) == pytest.approx(-7.9, abs=0.3)

@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 
-from mavlink_bridge.live import decode
-from mavlink_bridge.live.mav import mavlink
-from mavlink_bridge.logs import read_log
+from gyrovert.mavlink_bridge.live import decode
+from gyrovert.mavlink_bridge.live.mav import mavlink
+from gyrovert.mavlink_bridge.logs import read_log
 from tests.support.bridge_harness import ROOT, BridgeProcess, run_vfc
 
 HEXA = ROOT / "flight_logs" / "ardupilot" / "arducopter_hexa_gentle.bin"
@@ -51,7 +51,7 @@ def test_replay_of_a_broad_csv_uses_its_magnetometer(tmp_path, shared_data):
     import json
     import subprocess
 
-    from mavlink_bridge.files.broad import load_broad_trial, write_trial_csv
+    from gyrovert.mavlink_bridge.files.broad import load_broad_trial, write_trial_csv
     from tests.support.bridge_harness import ENV, gyrovert
 
     imu, ref = write_trial_csv(load_broad_trial(shared_data("broad/32_disturbed_attached_magnet_1cm.mat")),
@@ -73,8 +73,8 @@ def test_replay_of_a_broad_csv_uses_its_magnetometer(tmp_path, shared_data):
 def test_bridge_heading_named_values_and_modes():
     from collections import Counter
 
-    from estimator import ComplementaryFilter
-    from mavlink_bridge.live.heading import BridgeHeading
+    from gyrovert.estimator import ComplementaryFilter
+    from gyrovert.mavlink_bridge.live.heading import BridgeHeading
 
     f = ComplementaryFilter()
     on, off, counts = BridgeHeading("on", "3.5", 0.5), BridgeHeading("off", "wmm", 0.5), Counter()

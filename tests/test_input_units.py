@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from estimator.input_check import InputUnits, check_imu, rest_mask
-from mavlink_bridge import cli
-from mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
+from gyrovert.estimator.input_check import InputUnits, check_imu, rest_mask
+from gyrovert.mavlink_bridge import cli
+from gyrovert.mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
 
 ROOT = Path(__file__).resolve().parent.parent
 PX4 = ROOT / "flight_logs" / "px4" / "sample.ulg"
@@ -203,7 +203,7 @@ BROAD_TRIALS = ["01_undisturbed_slow_rotation_A", "04_undisturbed_slow_rotation_
 
 @pytest.mark.parametrize("trial", BROAD_TRIALS)
 def test_every_broad_trial_right_is_clean_and_each_wrong_unit_is_named(shared_data, trial):
-    from mavlink_bridge.files.broad import load_broad_trial
+    from gyrovert.mavlink_bridge.files.broad import load_broad_trial
 
     imu = load_broad_trial(shared_data(f"broad/{trial}.mat")).imu
     t, g, a = imu.t_s, imu.gyro_rad_s, imu.accel_m_s2
@@ -217,7 +217,7 @@ def test_every_broad_trial_right_is_clean_and_each_wrong_unit_is_named(shared_da
 def test_on_a_flight_log_findings_are_warnings_with_the_way_round(records):
     import argparse
 
-    from mavlink_bridge.files.units import checked_table
+    from gyrovert.mavlink_bridge.files.units import checked_table
 
     table, _ = read_imu_csv(records["px4"][0])
     from dataclasses import replace

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from estimator import FilterParams, estimate, tuning
-from sim.kalman_reference import TiltKalmanFilter, bias_random_walk_from_instability, kalman_tilt
+from gyrovert.estimator import FilterParams, estimate, tuning
+from gyrovert.sim.kalman_reference import TiltKalmanFilter, bias_random_walk_from_instability, kalman_tilt
 from tests.support.synth import static_record
 
 

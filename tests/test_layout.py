@@ -33,7 +33,7 @@ def _imports(path: Path, package: str) -> list[tuple[int, str]]:
         else:
             continue
         for name in names:
-            top = name.split(".")[0]
+            top = name.removeprefix("gyrovert.").split(".")[0]
             if top in PACKAGES and top != package:
                 found.append((node.lineno, top))
     return found
@@ -64,7 +64,7 @@ def test_the_rule_sees_function_level_and_relative_imports(tmp_path, monkeypatch
 
 
 def test_the_command_line_finds_every_subcommand_through_the_registry():
-    from mavlink_bridge.cli import subcommands
+    from gyrovert.mavlink_bridge.cli import subcommands
 
     assert set(subcommands()) >= {"replay", "convert", "tune", "bridge", "vfc", "sim"}
-    assert subcommands()["sim"] == "sim.cli"
+    assert subcommands()["sim"] == "gyrovert.sim.cli"

@@ -9,11 +9,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from estimator import FilterParams, accel_tilt_array, quaternion
-from estimator.quaternion import conjugate_array, multiply_array
-from mavlink_bridge.analysis.compare import difference_series, interpolate_quaternions, summarise_differences
-from mavlink_bridge.analysis.report import replay_log
-from mavlink_bridge.logs import LogFormatError, detect_format, open_with_pymavlink, read_log
+from gyrovert.estimator import FilterParams, accel_tilt_array, quaternion
+from gyrovert.estimator.quaternion import conjugate_array, multiply_array
+from gyrovert.mavlink_bridge.analysis.compare import difference_series, interpolate_quaternions, summarise_differences
+from gyrovert.mavlink_bridge.analysis.report import replay_log
+from gyrovert.mavlink_bridge.logs import LogFormatError, detect_format, open_with_pymavlink, read_log
 from tests.support.paths import ROOT
 
 LOGS = ROOT / "flight_logs"
@@ -147,7 +147,7 @@ def _pymavlink_messages(path, types):
 
 @pytest.mark.parametrize("path", [HEXA, PLANE], ids=lambda p: p.name)
 def test_dataflash_reader_matches_pymavlink(path):
-    from mavlink_bridge.logs.dataflash import DataFlash
+    from gyrovert.mavlink_bridge.logs.dataflash import DataFlash
 
     types = ("IMU", "IMU2", "ATT", "AHR2", "GPS", "NKQ1")
     ref = _pymavlink_messages(path, types)
@@ -163,7 +163,7 @@ def test_dataflash_reader_matches_pymavlink(path):
 
 
 def test_tlog_reader_matches_pymavlink():
-    from mavlink_bridge.logs.tlog import MavlinkFrames
+    from gyrovert.mavlink_bridge.logs.tlog import MavlinkFrames
 
     types = ("RAW_IMU", "SCALED_IMU2", "ATTITUDE", "AHRS2", "VFR_HUD", "GLOBAL_POSITION_INT")
     ref = _pymavlink_messages(TLOG, types)
@@ -201,7 +201,7 @@ def test_a_path_with_bin_in_it_is_read_not_executed(tmp_path):
 
 def test_synthetic_dataflash_roundtrip(tmp_path):
     """The DataFlash writer (used for the one-hour benchmark log) writes what both readers read back."""
-    from mavlink_bridge.logs.dataflash import write_dataflash
+    from gyrovert.mavlink_bridge.logs.dataflash import write_dataflash
 
     rng = np.random.default_rng(7)
     n = 400

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from estimator import FilterParams, estimate, tuning
-from estimator.complementary import state_memory
+from gyrovert.estimator import FilterParams, estimate, tuning
+from gyrovert.estimator.complementary import state_memory
 from tests.support.synth import G, static_record
 
 ICM_ARW = tuning.arw_from_deg_s_per_sqrt_hz(2.8e-3)  # ICM-42688 class: 2.8 mdps/sqrt(Hz)

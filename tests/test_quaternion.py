@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from estimator import quaternion as Q
+from gyrovert.estimator import quaternion as Q
 
 N = 10_000
 

@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from mavlink_bridge.cli import main
-from mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
-from sim.scenarios import SCENARIOS
+from gyrovert.mavlink_bridge.cli import main
+from gyrovert.mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
+from gyrovert.sim.scenarios import SCENARIOS
 
 
 def test_list_prints_one_scenario_a_line_name_first(capsys):

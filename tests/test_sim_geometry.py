@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from estimator import accel_tilt_array, quaternion
-from estimator.constants import STANDARD_GRAVITY_M_S2 as G0
-from sim.flight import fly
-from sim.scenarios import SCENARIOS
+from gyrovert.estimator import accel_tilt_array, quaternion
+from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2 as G0
+from gyrovert.sim.flight import fly
+from gyrovert.sim.scenarios import SCENARIOS
 
 
 @pytest.fixture(scope="module", params=["c172x", "f16"])

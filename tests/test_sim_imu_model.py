@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from estimator import tuning
-from estimator.constants import STANDARD_GRAVITY_M_S2 as G0
-from sim.imu_model import PRESETS, ImuErrorModel, preset, simulate_imu
-from sim.scoring import bias_floor_deg
+from gyrovert.estimator import tuning
+from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2 as G0
+from gyrovert.sim.imu_model import PRESETS, ImuErrorModel, preset, simulate_imu
+from gyrovert.sim.scoring import bias_floor_deg
 
 RATE = 400.0
 

@@ -7,10 +7,10 @@ import math
 import numpy as np
 import pytest
 
-from estimator import estimate, metrics
-from estimator.heading import HeadingParams
-from sim.mag_model import DEFAULT_FIELD_NED_GAUSS, MagnetometerModel, MagnetPass, simulate_magnetometer
-from sim.virtual_fc import synthetic_source
+from gyrovert.estimator import estimate, metrics
+from gyrovert.estimator.heading import HeadingParams
+from gyrovert.sim.mag_model import DEFAULT_FIELD_NED_GAUSS, MagnetometerModel, MagnetPass, simulate_magnetometer
+from gyrovert.sim.virtual_fc import synthetic_source
 
 DECL = math.atan2(DEFAULT_FIELD_NED_GAUSS[1], DEFAULT_FIELD_NED_GAUSS[0])
 

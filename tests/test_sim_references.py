@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from estimator import metrics, quaternion
-from estimator.constants import STANDARD_GRAVITY_M_S2 as G0
-from sim import references
+from gyrovert.estimator import metrics, quaternion
+from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2 as G0
+from gyrovert.sim import references
 
 RATE = 200.0
 

@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from sim.bench import run_bench
-from sim.scenarios import SCENARIOS
+from gyrovert.sim.bench import run_bench
+from gyrovert.sim.scenarios import SCENARIOS
 
 # (tilt RMSE over the run, tilt max over the run) in degrees, measured with jsbsim 1.3.3, vqf 2.1.2,
 # imufusion 1.3.3, gyrovert's gated filter (default FilterParams, unaided and aided by the bench's
@@ -96,7 +96,7 @@ def test_manoeuvre_geometry():
 @pytest.mark.parametrize("est", ["gyrovert", "vqf", "fusion"])
 def test_steady_flight_before_the_manoeuvre_is_scored_low(est):
     """Before the manoeuvre every estimator sits near the accelerometer-bias floor (after the warm-up)."""
-    from estimator import metrics
+    from gyrovert.estimator import metrics
 
     res = _run("turn30")
     _scores_of(res, est)

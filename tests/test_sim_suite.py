@@ -11,9 +11,9 @@ from contextlib import redirect_stderr, redirect_stdout
 
 import pytest
 
-from mavlink_bridge.cli import main
-from sim.airframes import AIRFRAMES
-from sim.suite import SMALL_RUNS, Margins, compare, run_list
+from gyrovert.mavlink_bridge.cli import main
+from gyrovert.sim.airframes import AIRFRAMES
+from gyrovert.sim.suite import SMALL_RUNS, Margins, compare, run_list
 
 
 def _suite(*argv: str) -> tuple[int, str]:

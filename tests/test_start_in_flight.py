@@ -6,8 +6,8 @@ kept up to 38 deg of error."""
 import numpy as np
 import pytest
 
-from estimator import FilterParams, estimate, metrics
-from sim.virtual_fc import synthetic_source
+from gyrovert.estimator import FilterParams, estimate, metrics
+from gyrovert.sim.virtual_fc import synthetic_source
 
 RATE_HZ = 200.0
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from estimator import ComplementaryFilter, FilterParams, _compiled, _entry
-from estimator.complementary import coefficients, initial_state_vector
+from gyrovert.estimator import ComplementaryFilter, FilterParams, _compiled, _entry
+from gyrovert.estimator.complementary import coefficients, initial_state_vector
 
 pytest.importorskip("numba")
 

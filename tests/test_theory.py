@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from estimator import (
+from gyrovert.estimator import (
     FilterParams,
     FilterState,
     PerAxisComplementaryFilter,

@@ -9,10 +9,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from estimator import tuning
-from mavlink_bridge import cli
-from mavlink_bridge.files.csvio import write_imu_csv
-from mavlink_bridge.samples import ImuTable
+from gyrovert.estimator import tuning
+from gyrovert.mavlink_bridge import cli
+from gyrovert.mavlink_bridge.files.csvio import write_imu_csv
+from gyrovert.mavlink_bridge.samples import ImuTable
 from tests.support.synth import G, noisy_static_imu
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -62,7 +62,7 @@ def test_json_config_plot(static_csv, tmp_path, capsys):
     assert "too short for the gyro bias instability" in err
     # the config is what replay accepts: the turn-on bias active, the noise figures commented out (they would
     # raise the gated filter's tau floor to tau*); uncommented as it says, the plain filter runs at tau* (eq. 7)
-    from mavlink_bridge.cli.filter_options import load_filter_config
+    from gyrovert.mavlink_bridge.cli.filter_options import load_filter_config
 
     assert load_filter_config(config) == {"initial_gyro_bias_rad_s": pytest.approx(r["gyro_bias_rad_s"], rel=1e-5)}
     code, out, err = run_cli("replay", static_csv, "--config", config, "--json", capsys=capsys)

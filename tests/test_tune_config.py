@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from mavlink_bridge import cli
+from gyrovert.mavlink_bridge import cli
 
 ROOT = Path(__file__).resolve().parent.parent
 PX4 = ROOT / "flight_logs" / "px4" / "sample.ulg"

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from estimator.allan import BIAS_INSTABILITY_FACTOR, AxisNoise
-from estimator.imu_noise import ImuNoise
+from gyrovert.estimator.allan import BIAS_INSTABILITY_FACTOR, AxisNoise
+from gyrovert.estimator.imu_noise import ImuNoise
 
 _COLOURS = ("tab:red", "tab:green", "tab:blue")
 

@@ -34,8 +34,8 @@ def interpolate_quaternions(t_s: np.ndarray, q: np.ndarray, t_query: np.ndarray,
 def difference_series(q_est_at_ref: np.ndarray, q_ref: np.ndarray) -> dict[str, np.ndarray]:
     """Per reference sample: roll and pitch difference (deg, wrapped) and inclination difference (deg,
     the BROAD metric: the tilt part of the error rotation, blind to heading)."""
-    from estimator import metrics
-    from estimator.quaternion import to_euler_array
+    from gyrovert.estimator import metrics
+    from gyrovert.estimator.quaternion import to_euler_array
 
     r_e, p_e, _ = to_euler_array(q_est_at_ref)
     r_r, p_r, _ = to_euler_array(q_ref)

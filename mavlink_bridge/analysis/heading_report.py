@@ -12,12 +12,12 @@ __all__ = ["apply_heading", "heading_summary", "plot_heading"]
 
 
 def apply_heading(log: LogRead, est, heading_params):
-    """``est`` with its heading from the log's magnetometer (:func:`estimator.heading.estimate_heading` after
+    """``est`` with its heading from the log's magnetometer (:func:`gyrovert.estimator.heading.estimate_heading` after
     the tilt estimate, online or offline alike); ``est`` unchanged when ``heading_params`` is None."""
     if heading_params is None or log.imu.mag_gauss is None:
         return est
-    from estimator import Status
-    from estimator.heading import estimate_heading
+    from gyrovert.estimator import Status
+    from gyrovert.estimator.heading import estimate_heading
 
     h = estimate_heading(est.t_s, est.q, est.rates_rad_s, log.imu.mag_gauss, heading_params,
                          gnss_heading=(est.status & Status.AIDED_VELOCITY) > 0)
@@ -27,8 +27,8 @@ def apply_heading(log: LogRead, est, heading_params):
 def heading_summary(log: LogRead, est, notes: list[str], q_ref_at=None, q_ref=None) -> dict:
     """Which source held the heading for how long, the disturbed time, the learned field, and the heading
     difference from the autopilot's own attitude (when the magnetometer was used and a reference exists)."""
-    from estimator import metrics
-    from estimator.heading import HeadingSource
+    from gyrovert.estimator import metrics
+    from gyrovert.estimator.heading import HeadingSource
 
     t = est.t_s
     dt = np.diff(t, prepend=t[0]) if len(t) else np.zeros(0)
@@ -63,8 +63,8 @@ def plot_heading(r, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from estimator import metrics
-    from estimator.quaternion import to_euler_array
+    from gyrovert.estimator import metrics
+    from gyrovert.estimator.quaternion import to_euler_array
 
     e, log = r.estimate, r.log
     t0 = log.imu.t_s[0] if len(log.imu) else 0.0

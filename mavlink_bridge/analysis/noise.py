@@ -1,5 +1,5 @@
 """The noise of an IMU from a still record, as ``gyrovert tune`` reports it: the still segment found or
-checked, the Allan analysis per axis (``estimator.imu_noise``), the time constant it calls for (eqs. 5-7),
+checked, the Allan analysis per axis (``gyrovert.estimator.imu_noise``), the time constant it calls for (eqs. 5-7),
 the warnings a user needs (too short, not static, clipping, gaps), and the config file it writes."""
 
 from __future__ import annotations
@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from estimator.imu_noise import ImuNoise
+from gyrovert.estimator.imu_noise import ImuNoise
 
 __all__ = ["NoiseAnalysis", "analyse", "config_text"]
 
@@ -36,8 +36,8 @@ def analyse(table, start_s: float | None, end_s: float | None, gravity_m_s2: flo
     """Select the still segment, run the Allan analysis and the tuning; ValueError says why it cannot."""
     import numpy as np
 
-    from estimator import stillness, tuning
-    from estimator.imu_noise import identify_imu_noise, tilt_tuning
+    from gyrovert.estimator import stillness, tuning
+    from gyrovert.estimator.imu_noise import identify_imu_noise, tilt_tuning
 
     t, gyro, accel = table.t_s, table.gyro_rad_s, table.accel_m_s2
     warnings: list[str] = []

@@ -35,7 +35,7 @@ def replay_file(path: str | Path, params=None, imu: int = 0, boot: int | None = 
     :class:`LogFormatError` for a log with nothing usable in it or in units that must be declared (the
     message says why and which option fixes it), ``CsvContractError`` / ``OSError`` for a bad reference.
     """
-    from estimator import FilterParams
+    from gyrovert.estimator import FilterParams
 
     params = params if params is not None else FilterParams()
     units = units if units is not None else argparse.Namespace()

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from mavlink_bridge.files.jsonio import json_ready, write_json
-from mavlink_bridge.logs.common import LogRead
+from gyrovert.mavlink_bridge.files.jsonio import json_ready, write_json
+from gyrovert.mavlink_bridge.logs.common import LogRead
 
 from .compare import difference_series, interpolate_quaternions, summarise_differences, vibration_summary
 
@@ -51,7 +51,7 @@ def replay_log(log: LogRead, params=None, offline: bool = False, heading=None, h
     """Run the estimator over the log (``offline``: the forward-backward estimate, when the estimator
     has one) and compare it with the log's reference. ``heading``: HeadingParams to take the heading from
     the log's magnetometer (None: gyro and GNSS only)."""
-    from estimator import FilterParams, Status, accel_tilt_quaternion_array, estimate, estimate_offline
+    from gyrovert.estimator import FilterParams, Status, accel_tilt_quaternion_array, estimate, estimate_offline
 
     from .heading_report import apply_heading, heading_summary
 
@@ -195,7 +195,7 @@ def _plot(r: Replay, path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from estimator.quaternion import to_euler_array
+    from gyrovert.estimator.quaternion import to_euler_array
 
     c = PLOT_COLOURS
     e, log = r.estimate, r.log

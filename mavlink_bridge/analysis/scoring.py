@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from estimator import accel_tilt_quaternion_array, metrics
+from gyrovert.estimator import accel_tilt_quaternion_array, metrics
 
 from .compare import interpolate_quaternions
 

@@ -1,4 +1,4 @@
-"""``python -m mavlink_bridge.cli``: the ``gyrovert`` command without the console script."""
+"""``python -m gyrovert.mavlink_bridge.cli``: the ``gyrovert`` command without the console script."""
 
 import sys
 

@@ -28,7 +28,7 @@ HELP = "live: read the autopilot's IMU over MAVLink, send ATTITUDE back"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    from mavlink_bridge.live.options import BridgeOptions
+    from gyrovert.mavlink_bridge.live.options import BridgeOptions
 
     docs = field_docs(BridgeOptions)
     for f in dataclasses.fields(BridgeOptions):
@@ -45,7 +45,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def options_from_args(args: argparse.Namespace):
     """BridgeOptions from ``--config`` (top-level keys) and the options; ValueError says what is wrong."""
-    from mavlink_bridge.live.options import BridgeOptions
+    from gyrovert.mavlink_bridge.live.options import BridgeOptions
 
     names = {f.name: f for f in dataclasses.fields(BridgeOptions)}
     given: dict = {}
@@ -78,7 +78,7 @@ def options_from_args(args: argparse.Namespace):
 def bridge_params_from_args(args: argparse.Namespace):
     """The filter parameters of a bridge run: the bridge's config file holds its own options at the top
     level beside the ``[filter]`` table, so those keys are not strays there."""
-    from mavlink_bridge.live.options import BridgeOptions
+    from gyrovert.mavlink_bridge.live.options import BridgeOptions
 
     return params_from_args(args, frozenset(f.name for f in dataclasses.fields(BridgeOptions)))
 
@@ -86,10 +86,10 @@ def bridge_params_from_args(args: argparse.Namespace):
 def run(args: argparse.Namespace) -> int:
     import signal
 
-    from mavlink_bridge.live import logfmt
-    from mavlink_bridge.live.bridge import Bridge
-    from mavlink_bridge.live.connection import LinkError
-    from mavlink_bridge.live.signing import SigningPolicy, load_key_file
+    from gyrovert.mavlink_bridge.live import logfmt
+    from gyrovert.mavlink_bridge.live.bridge import Bridge
+    from gyrovert.mavlink_bridge.live.connection import LinkError
+    from gyrovert.mavlink_bridge.live.signing import SigningPolicy, load_key_file
 
     try:
         opts = options_from_args(args)

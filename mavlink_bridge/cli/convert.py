@@ -32,9 +32,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from estimator import FilterParams
-    from mavlink_bridge.files.csvio import write_imu_csv, write_reference_csv
-    from mavlink_bridge.logs import LogFormatError, read_log
+    from gyrovert.estimator import FilterParams
+    from gyrovert.mavlink_bridge.files.csvio import write_imu_csv, write_reference_csv
+    from gyrovert.mavlink_bridge.logs import LogFormatError, read_log
 
     from ..files.units import InputUnitsError, checked_table
 

@@ -6,7 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
-from estimator import FilterParams
+from gyrovert.estimator import FilterParams
 
 from ..files.config import field_docs, load_toml
 
@@ -85,5 +85,5 @@ def parameters_markdown() -> str:
     return "\n".join(lines)
 
 
-if __name__ == "__main__":  # python -m mavlink_bridge.cli.filter_options  -> the README table
+if __name__ == "__main__":  # python -m gyrovert.mavlink_bridge.cli.filter_options  -> the README table
     print(parameters_markdown())

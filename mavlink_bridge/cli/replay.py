@@ -74,10 +74,10 @@ def run(args: argparse.Namespace) -> int:
 def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report: Path | None,
                 reference: Path | None = None, offline: bool = False, units=None, mag_options: dict | None = None):
     """Read, replay and report one log; returns (summary, Replay). Raises LogFormatError."""
-    from mavlink_bridge.analysis.replay_file import replay_file
-    from mavlink_bridge.analysis.report import write_report
-    from mavlink_bridge.files.csvio import write_estimate_csv
-    from mavlink_bridge.files.jsonio import write_json
+    from gyrovert.mavlink_bridge.analysis.replay_file import replay_file
+    from gyrovert.mavlink_bridge.analysis.report import write_report
+    from gyrovert.mavlink_bridge.files.csvio import write_estimate_csv
+    from gyrovert.mavlink_bridge.files.jsonio import write_json
 
     r = replay_file(path, params, imu=imu, boot=boot, reference=reference, offline=offline, units=units,
                     mag_options=mag_options)
@@ -93,7 +93,7 @@ def _replay_one(path: Path, params, imu: int, boot, output: Path | None, report:
 
 def _job(path: Path, params, imu, boot, output, report, offline=False, units=None, mag_options=None) -> dict:
     """One log of a many-log run, in a worker process: errors become a row, never a crash."""
-    from mavlink_bridge.logs import LogFormatError
+    from gyrovert.mavlink_bridge.logs import LogFormatError
 
     try:
         return _replay_one(path, params, imu, boot, output, report, offline=offline, units=units,
@@ -113,8 +113,8 @@ def _unit_args(args: argparse.Namespace) -> argparse.Namespace:
 def _run_many(args: argparse.Namespace) -> int:
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    from mavlink_bridge.analysis.report import summary_table
-    from mavlink_bridge.files.jsonio import dumps, write_json
+    from gyrovert.mavlink_bridge.analysis.report import summary_table
+    from gyrovert.mavlink_bridge.files.jsonio import dumps, write_json
 
     params = args.params
     if args.reference is not None:
@@ -160,10 +160,10 @@ def _run_many(args: argparse.Namespace) -> int:
 
 
 def _run_one(args: argparse.Namespace) -> int:
-    from mavlink_bridge.analysis.report import markdown_summary
-    from mavlink_bridge.files.csvio import CsvContractError
-    from mavlink_bridge.files.jsonio import dumps
-    from mavlink_bridge.logs import LogFormatError
+    from gyrovert.mavlink_bridge.analysis.report import markdown_summary
+    from gyrovert.mavlink_bridge.files.csvio import CsvContractError
+    from gyrovert.mavlink_bridge.files.jsonio import dumps
+    from gyrovert.mavlink_bridge.logs import LogFormatError
 
     from ..files.units import InputUnitsError
 

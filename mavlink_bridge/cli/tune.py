@@ -124,8 +124,8 @@ def _print_table(result: dict, noise) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from estimator import STANDARD_GRAVITY_M_S2, FilterParams
-    from mavlink_bridge.logs import LogFormatError, read_log
+    from gyrovert.estimator import STANDARD_GRAVITY_M_S2, FilterParams
+    from gyrovert.mavlink_bridge.logs import LogFormatError, read_log
 
     gravity = STANDARD_GRAVITY_M_S2 if args.gravity is None else args.gravity
     if args.start is not None and args.end is not None and args.end <= args.start:  # before reading the data
@@ -169,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
         args.write_config.write_text(config_text(result, str(args.input)), encoding="utf-8")
         result["config"] = str(args.write_config)
     if args.plot:
-        from mavlink_bridge.analysis.allan_plot import write_allan_plot
+        from gyrovert.mavlink_bridge.analysis.allan_plot import write_allan_plot
 
         seg = result["segment"]
         write_allan_plot(args.plot, noise, f"{args.input}: {seg['start_s']:.1f}..{seg['end_s']:.1f} s, "

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from estimator import quaternion
+from gyrovert.estimator import quaternion
 
 from ..samples import ImuTable
 from .csvio import write_imu_csv, write_reference_csv
@@ -73,9 +73,9 @@ def write_trial_csv(trial: BroadTrial, prefix: str | Path) -> tuple[Path, Path]:
     return imu_path, ref_path
 
 
-if __name__ == "__main__":  # python -m mavlink_bridge.files.broad TRIAL.mat OUT_PREFIX
+if __name__ == "__main__":  # python -m gyrovert.mavlink_bridge.files.broad TRIAL.mat OUT_PREFIX
     if len(sys.argv) != 3:
-        print("usage: python -m mavlink_bridge.files.broad TRIAL.mat OUT_PREFIX", file=sys.stderr)
+        print("usage: python -m gyrovert.mavlink_bridge.files.broad TRIAL.mat OUT_PREFIX", file=sys.stderr)
         sys.exit(2)
     for p in write_trial_csv(load_broad_trial(sys.argv[1]), sys.argv[2]):
         print(f"wrote {p}")

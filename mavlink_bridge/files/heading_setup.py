@@ -1,5 +1,5 @@
 """Command-line options of the magnetometer heading (``--mag``, ``--declination-deg``, ``--mag-calibration``,
-``--mag-tau-s``), turned into :class:`estimator.heading.HeadingParams` for one log or link.
+``--mag-tau-s``), turned into :class:`gyrovert.estimator.heading.HeadingParams` for one log or link.
 
 Declination: ``--declination-deg`` when given; else, when the log has a GNSS position, the World Magnetic
 Model there (``pygeomag``, optional: ``pip install 'gyrovert[mag]'``); else 0 (magnetic heading), said so.
@@ -64,7 +64,7 @@ def heading_params_for(args: argparse.Namespace, has_mag: bool, log_params: dict
                        position_deg: tuple[float, float, float] | None = None):
     """(HeadingParams or None when the magnetometer is not used, notes). Raises ValueError with a message for
     ``--mag on`` without a magnetometer, a bad calibration file or bad values."""
-    from estimator.heading import HeadingParams, MagCalibration
+    from gyrovert.estimator.heading import HeadingParams, MagCalibration
 
     mode = getattr(args, "mag", "auto") or "auto"
     notes: list[str] = []

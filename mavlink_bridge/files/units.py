@@ -2,7 +2,7 @@
 
 A CSV file from elsewhere may hold deg/s, g, milliseconds or z-up axes. The options declare them, so the
 file works unedited (``--time-unit``, ``--gyro-unit``, ``--accel-unit``, ``--frame``, ``--accel-sign``);
-the record is then checked from its data (:mod:`estimator.input_check`) and each finding is reported with
+the record is then checked from its data (:mod:`gyrovert.estimator.input_check`) and each finding is reported with
 the option that fixes it.
 
 **Errors** (the command stops, exit 1, before any estimate) are findings after which the estimate would be
@@ -26,7 +26,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from estimator.input_check import (
+from gyrovert.estimator.input_check import (
     ACCEL_SIGNS,
     ACCEL_UNITS,
     FRAMES,

@@ -78,7 +78,7 @@ def standouts(rows: list[dict], top: int = TOP) -> list[tuple[float, dict, str]]
 
 def replay_command(path: str, settings_json: str | None, report_dir: str) -> str:
     """The ``gyrovert replay`` command that shows this log's report with the fleet run's settings."""
-    from estimator import FilterParams
+    from gyrovert.estimator import FilterParams
 
     from ..cli.filter_options import ALIASES
 

@@ -19,13 +19,13 @@ the source filter (other ids are never accepted). With signing required, unsigne
 input never gets that far.
 
 Aiding goes with the IMU sample it belongs to: a ``GLOBAL_POSITION_INT`` with the first sample at or
-after its ``time_boot_ms`` (as :func:`mavlink_bridge.logs.common.place_aiding` does offline), a
+after its ``time_boot_ms`` (as :func:`gyrovert.mavlink_bridge.logs.common.place_aiding` does offline), a
 ``VFR_HUD`` (no time field) with the latest sample. The autopilot sends them after that sample, so the
 filter is rolled back one sample and runs it again with the value (the attitude already sent for it
 stays as sent); the state is then the one ``gyrovert replay`` computes from the same samples.
 
 Lost samples are counted from the MAVLink sequence numbers of the autopilot's messages and the steps
-actually received (:mod:`mavlink_bridge.timebase`), not from the rate asked for.
+actually received (:mod:`gyrovert.mavlink_bridge.timebase`), not from the rate asked for.
 
 Bad input is counted and skipped, never raised: bad frames, bad CRCs and signatures (pymavlink's
 ``BAD_DATA``), samples with non-finite or implausible values, timestamps that repeat or go back.
@@ -44,8 +44,8 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
-from estimator import ComplementaryFilter, FilterParams, ImuSample, Status, quaternion
-from estimator.nine_axis import with_heading
+from gyrovert.estimator import ComplementaryFilter, FilterParams, ImuSample, Status, quaternion
+from gyrovert.estimator.nine_axis import with_heading
 
 from ..files.jsonio import dumps
 from . import decode, encode, link_budget

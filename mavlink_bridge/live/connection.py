@@ -2,7 +2,7 @@
 
 URLs as pymavlink takes them: ``udpin:HOST:PORT`` (listen), ``udpout:HOST:PORT`` (send to),
 ``tcp:HOST:PORT`` (connect), ``tcpin:HOST:PORT`` (listen), a serial device ``/dev/ttyACM0`` with
-``--baud`` (:mod:`mavlink_bridge.live.serial_link`: pyserial, reopened when the device comes back).
+``--baud`` (:mod:`gyrovert.mavlink_bridge.live.serial_link`: pyserial, reopened when the device comes back).
 UDP is handled with a plain socket rather than pymavlink's ``mavudp``: ``udpin`` there
 sends every outgoing message to *every* address it has ever heard from (a spoofer included), while
 here outgoing messages go to the one address the autopilot's heartbeat came from (:meth:`lock_peer`).

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from estimator import STANDARD_GRAVITY_M_S2
+from gyrovert.estimator import STANDARD_GRAVITY_M_S2
 
 __all__ = ["UnitProfile", "PROFILES", "profile_name_for_heartbeat", "ImuReading", "IMU_MESSAGES", "decode_imu",
            "decode_airspeed", "decode_velocity_ned", "imu_instance"]

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from estimator import Attitude
+from gyrovert.estimator import Attitude
 
 from .mav import mavlink, pack
 

@@ -9,9 +9,9 @@ import math
 from collections import Counter
 from dataclasses import replace
 
-from estimator import Attitude, Status
-from estimator.heading import HeadingDiagnostics, HeadingFilter, HeadingParams
-from estimator.nine_axis import with_heading
+from gyrovert.estimator import Attitude, Status
+from gyrovert.estimator.heading import HeadingDiagnostics, HeadingFilter, HeadingParams
+from gyrovert.estimator.nine_axis import with_heading
 
 from .logfmt import event
 

@@ -3,7 +3,7 @@
 MAVLink calls ``RAW_IMU`` "raw": ArduPilot fills it with milli-g and milli-rad/s, other autopilots may send
 the sensor's own counts (4096 per g, 65.5 per deg/s, ...), which the unit profile then turns into nonsense the
 estimator cannot tell from motion. :class:`ImuUnitMonitor` keeps the first seconds of decoded samples (SI as
-the profile reads them) and checks them, from the data alone (:mod:`estimator.input_check`): the
+the profile reads them) and checks them, from the data alone (:mod:`gyrovert.estimator.input_check`): the
 accelerometer's norm at rest must be g, and the gyro scale that best predicts the accelerometer's turning in
 motion must be 1 (judged once the accelerometer is known, with its norm corrected). Each finding is returned
 once, as the fields of one log event, with the option to set (``--raw-accel-scale`` / ``--raw-gyro-scale``
@@ -22,8 +22,8 @@ import math
 
 import numpy as np
 
-from estimator import STANDARD_GRAVITY_M_S2
-from estimator.input_check import ACCEL_NORM_TOLERANCE, gyro_scale_fit, rest_mask
+from gyrovert.estimator import STANDARD_GRAVITY_M_S2
+from gyrovert.estimator.input_check import ACCEL_NORM_TOLERANCE, gyro_scale_fit, rest_mask
 
 from .decode import UnitProfile
 

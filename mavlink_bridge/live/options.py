@@ -1,6 +1,6 @@
 """The options of ``gyrovert bridge``, declared once: the CLI flags and the TOML keys come from here.
 
-Kept apart from :mod:`mavlink_bridge.live.bridge` so that building the command line does not import pymavlink.
+Kept apart from :mod:`gyrovert.mavlink_bridge.live.bridge` so that building the command line does not import pymavlink.
 """
 
 from __future__ import annotations

@@ -28,7 +28,7 @@ WAITING_LOG_EVERY_S = 30.0
 
 class SerialLink:
     """A tty opened with pyserial at ``baud``; ``datagram`` is False (a byte stream). The interface of
-    :class:`mavlink_bridge.live.connection.Link` (not imported: connection opens this module)."""
+    :class:`gyrovert.mavlink_bridge.live.connection.Link` (not imported: connection opens this module)."""
 
     datagram = False
     kind = "serial"

@@ -105,7 +105,7 @@ class LogRead:
 
 def quat_from_euler_deg(roll_deg, pitch_deg, yaw_deg) -> np.ndarray:
     """(N, 4) quaternions body FRD -> NED from ZYX Euler angles in degrees (ArduPilot ATT/AHR2)."""
-    from estimator.quaternion import from_euler_array
+    from gyrovert.estimator.quaternion import from_euler_array
 
     r, p, y = (np.radians(np.asarray(a, dtype=float)) for a in (roll_deg, pitch_deg, yaw_deg))
     return np.asarray(from_euler_array(r, p, y))
@@ -116,7 +116,7 @@ def untrim(q_vehicle: np.ndarray, trim_x_rad: float, trim_y_rad: float) -> np.nd
     attitude rotated by the ``AHRS_TRIM_X/Y`` parameters; the logged IMU samples are in the autopilot
     body. This puts the reference back into the IMU's frame: ``q_imu = q_vehicle * q(trim_x, trim_y, 0)``
     (checked against the EKF's own NKQ quaternions, which are of the autopilot body: 0.01 deg)."""
-    from estimator.quaternion import from_euler_array, multiply_array
+    from gyrovert.estimator.quaternion import from_euler_array, multiply_array
 
     q_trim = from_euler_array(np.array(trim_x_rad), np.array(trim_y_rad), np.array(0.0))
     return multiply_array(q_vehicle, np.broadcast_to(q_trim, q_vehicle.shape))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from mavlink_bridge.files.csvio import read_imu_csv
+from gyrovert.mavlink_bridge.files.csvio import read_imu_csv
 
 from .common import LogRead, ReadCounts
 

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from estimator import STANDARD_GRAVITY_M_S2
+from gyrovert.estimator import STANDARD_GRAVITY_M_S2
 
 from ..samples import ImuTable
 from .common import (
@@ -304,7 +304,7 @@ def read_tlog(path: str | Path, imu: int = 0, data: bytes | None = None, boot: i
 
     alternatives: dict[str, ReferenceAttitude] = {}
     reference = None
-    from estimator.quaternion import from_euler_array
+    from gyrovert.estimator.quaternion import from_euler_array
 
     if "ATTITUDE" in f and len(f["ATTITUDE"]):
         a_ = f["ATTITUDE"]

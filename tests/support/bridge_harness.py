@@ -11,7 +11,7 @@ import sys
 import time
 from pathlib import Path
 
-from mavlink_bridge.live.connection import free_udp_port
+from gyrovert.mavlink_bridge.live.connection import free_udp_port
 
 ROOT = Path(__file__).resolve().parents[2]
 ENV = {**os.environ, "PYTHONUNBUFFERED": "1"}
@@ -22,7 +22,7 @@ KERNEL = ["--kernel", "numba"] if importlib.util.find_spec("numba") is not None 
 
 
 def gyrovert(*args: str) -> list[str]:
-    return [sys.executable, "-m", "mavlink_bridge.cli", *args]
+    return [sys.executable, "-m", "gyrovert.mavlink_bridge.cli", *args]
 
 
 class BridgeProcess:

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from estimator import STANDARD_GRAVITY_M_S2, quaternion
+from gyrovert.estimator import STANDARD_GRAVITY_M_S2, quaternion
 
 G = STANDARD_GRAVITY_M_S2
 

@@ -47,7 +47,7 @@ def _free_port() -> int:
 
 
 def measure(pure_python: bool, rate_hz: float, duration_s: float, attitude_rate_hz: float) -> dict:
-    from gyrovert.sim.virtual_fc import VirtualFlightController, synthetic_source
+    from gyrovert.sim.vfc.virtual_fc import VirtualFlightController, synthetic_source
 
     port = _free_port()
     env = {**os.environ, "PYTHONPATH": str(ROOT)}

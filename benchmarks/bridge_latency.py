@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     duration = args.duration_s or (600.0 if args.soak else 60.0)
 
-    from gyrovert.sim.virtual_fc import VirtualFlightController, synthetic_source
+    from gyrovert.sim.vfc.virtual_fc import VirtualFlightController, synthetic_source
 
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))

@@ -18,8 +18,8 @@ import sys
 import time
 from pathlib import Path
 
-from gyrovert.sim.bench import ESTIMATORS, run_bench  # noqa: E402
-from gyrovert.sim.scenarios import SCENARIOS  # noqa: E402
+from gyrovert.sim.bench.run import ESTIMATORS, run_bench  # noqa: E402
+from gyrovert.sim.flight.scenarios import SCENARIOS  # noqa: E402
 
 LABELS = {"gyrovert": "gyrovert", "gyrovert_aided": "aided", "plain": "plain", "vqf": "VQF", "fusion": "Fusion",
           "accel_only": "accel", "gyrovert_9d": "9-axis"}

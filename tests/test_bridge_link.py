@@ -56,7 +56,7 @@ def test_a_second_flight_right_after_the_first_is_taken_at_once(tmp_path):
     """Issue 12: a second flight (same ids, a new UDP port) right after the first lost its first seconds to the
     old sender's 3-s link timeout. Two virtual flight controllers, one after the other with only the first's
     0.5-s linger between them: the second is taken at its first message and every sample is answered."""
-    from gyrovert.sim.virtual_fc import VirtualFlightController, score, synthetic_source
+    from gyrovert.sim.vfc.virtual_fc import VirtualFlightController, score, synthetic_source
 
     bridge = BridgeProcess(tmp_path, "--attitude-rate-hz", "0")
     url = f"udpout:127.0.0.1:{bridge.port}"

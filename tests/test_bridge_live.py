@@ -14,7 +14,7 @@ import pytest
 
 from gyrovert.mavlink_bridge.files.csvio import write_imu_csv
 from gyrovert.mavlink_bridge.samples import ImuTable
-from gyrovert.sim.virtual_fc import synthetic_source
+from gyrovert.sim.vfc.virtual_fc import synthetic_source
 from tests.support.bridge_harness import ENV, ROOT, BridgeProcess, gyrovert, run_vfc
 
 

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from gyrovert.estimator import quaternion
-from gyrovert.sim.virtual_fc import synthetic_source
+from gyrovert.sim.vfc.virtual_fc import synthetic_source
 from tests.support.bridge_harness import ENV, ROOT, BridgeProcess, free_udp_port
 
 mavsdk = pytest.importorskip("mavsdk")

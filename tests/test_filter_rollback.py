@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from gyrovert.estimator import ComplementaryFilter, FilterParams, estimate
-from gyrovert.sim.virtual_fc import synthetic_source
+from gyrovert.sim.vfc.virtual_fc import synthetic_source
 
 
 @pytest.mark.parametrize("backend", ["python", "auto"])

@@ -1,10 +1,10 @@
-"""The optimal reference (sim/kalman_reference.py, filterpy) against the complementary filter."""
+"""The optimal reference (sim/bench/kalman_reference.py, filterpy) against the complementary filter."""
 
 import numpy as np
 import pytest
 
 from gyrovert.estimator import FilterParams, estimate, tuning
-from gyrovert.sim.kalman_reference import TiltKalmanFilter, bias_random_walk_from_instability, kalman_tilt
+from gyrovert.sim.bench.kalman_reference import TiltKalmanFilter, bias_random_walk_from_instability, kalman_tilt
 from tests.support.synth import static_record
 
 

@@ -67,4 +67,4 @@ def test_the_command_line_finds_every_subcommand_through_the_registry():
     from gyrovert.mavlink_bridge.cli import subcommands
 
     assert set(subcommands()) >= {"replay", "convert", "tune", "bridge", "vfc", "sim"}
-    assert subcommands()["sim"] == "gyrovert.sim.cli"
+    assert subcommands()["sim"] == "gyrovert.sim.cli.sim"

@@ -10,7 +10,7 @@ import pytest
 
 from gyrovert.mavlink_bridge.cli import main
 from gyrovert.mavlink_bridge.files.csvio import read_attitude_csv, read_imu_csv
-from gyrovert.sim.scenarios import SCENARIOS
+from gyrovert.sim.flight.scenarios import SCENARIOS
 
 
 def test_list_prints_one_scenario_a_line_name_first(capsys):

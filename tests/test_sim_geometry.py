@@ -9,8 +9,8 @@ import pytest
 
 from gyrovert.estimator import accel_tilt_array, quaternion
 from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2 as G0
-from gyrovert.sim.flight import fly
-from gyrovert.sim.scenarios import SCENARIOS
+from gyrovert.sim.flight.fly import fly
+from gyrovert.sim.flight.scenarios import SCENARIOS
 
 
 @pytest.fixture(scope="module", params=["c172x", "f16"])

@@ -9,8 +9,8 @@ import pytest
 
 from gyrovert.estimator import tuning
 from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2 as G0
-from gyrovert.sim.imu_model import PRESETS, ImuErrorModel, preset, simulate_imu
-from gyrovert.sim.scoring import bias_floor_deg
+from gyrovert.sim.bench.scoring import bias_floor_deg
+from gyrovert.sim.sensors.imu_model import PRESETS, ImuErrorModel, preset, simulate_imu
 
 RATE = 400.0
 

@@ -9,8 +9,8 @@ import pytest
 
 from gyrovert.estimator import estimate, metrics
 from gyrovert.estimator.heading import HeadingParams
-from gyrovert.sim.mag_model import DEFAULT_FIELD_NED_GAUSS, MagnetometerModel, MagnetPass, simulate_magnetometer
-from gyrovert.sim.virtual_fc import synthetic_source
+from gyrovert.sim.sensors.mag_model import DEFAULT_FIELD_NED_GAUSS, MagnetometerModel, MagnetPass, simulate_magnetometer
+from gyrovert.sim.vfc.virtual_fc import synthetic_source
 
 DECL = math.atan2(DEFAULT_FIELD_NED_GAUSS[1], DEFAULT_FIELD_NED_GAUSS[0])
 

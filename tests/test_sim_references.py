@@ -10,7 +10,7 @@ import pytest
 
 from gyrovert.estimator import metrics, quaternion
 from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2 as G0
-from gyrovert.sim import references
+from gyrovert.sim.bench import references
 
 RATE = 200.0
 

@@ -9,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from gyrovert.sim.bench import run_bench
-from gyrovert.sim.scenarios import SCENARIOS
+from gyrovert.sim.bench.run import run_bench
+from gyrovert.sim.flight.scenarios import SCENARIOS
 
 # (tilt RMSE over the run, tilt max over the run) in degrees, measured with jsbsim 1.3.3, vqf 2.1.2,
 # imufusion 1.3.3, gyrovert's gated filter (default FilterParams, unaided and aided by the bench's

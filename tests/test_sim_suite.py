@@ -12,8 +12,8 @@ from contextlib import redirect_stderr, redirect_stdout
 import pytest
 
 from gyrovert.mavlink_bridge.cli import main
-from gyrovert.sim.airframes import AIRFRAMES
-from gyrovert.sim.suite import SMALL_RUNS, Margins, compare, run_list
+from gyrovert.sim.bench.suite import SMALL_RUNS, Margins, compare, run_list
+from gyrovert.sim.flight.airframes import AIRFRAMES
 
 
 def _suite(*argv: str) -> tuple[int, str]:

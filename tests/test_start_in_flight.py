@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gyrovert.estimator import FilterParams, estimate, metrics
-from gyrovert.sim.virtual_fc import synthetic_source
+from gyrovert.sim.vfc.virtual_fc import synthetic_source
 
 RATE_HZ = 200.0
 

@@ -12,8 +12,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from .autopilot import Command
-from .jsbsim_adapter import KT_TO_M_S, FlightState
+from gyrovert.sim.flight.autopilot import Command
+from gyrovert.sim.flight.jsbsim_adapter import KT_TO_M_S, FlightState
 
 __all__ = ["Phase", "Plan", "Scenario", "SCENARIOS", "get_scenario"]
 

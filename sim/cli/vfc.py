@@ -111,7 +111,7 @@ def _filter_flags(args: argparse.Namespace) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from .virtual_fc import source_from_csv, source_from_log, synthetic_source
+    from gyrovert.sim.vfc.virtual_fc import source_from_csv, source_from_log, synthetic_source
 
     try:
         if isinstance(args.imu, str):  # the old spelling of --imu-csv
@@ -130,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def fly_source(source, argv: list[str]) -> int:
-    """Fly ``source`` (a :class:`gyrovert.sim.virtual_fc.SampleSource`) with ``gyrovert vfc`` options given as
+    """Fly ``source`` (a :class:`gyrovert.sim.vfc.virtual_fc.SampleSource`) with ``gyrovert vfc`` options given as
     ``argv`` (``gyrovert sim SCENARIO --mavlink URL`` comes through here)."""
     p = argparse.ArgumentParser(prog="gyrovert vfc")
     add_arguments(p)
@@ -147,8 +147,7 @@ def fly(source, args: argparse.Namespace) -> int:
     import numpy as np
 
     from gyrovert.mavlink_bridge.live.signing import SigningPolicy, load_key_file
-
-    from .virtual_fc import Faults, VirtualFlightController, format_score, score
+    from gyrovert.sim.vfc.virtual_fc import Faults, VirtualFlightController, format_score, score
 
     say = (lambda text: None) if args.quiet else (lambda text: print(f"vfc: {text}", file=sys.stderr))
     try:

@@ -122,7 +122,7 @@ def source_from_log(path: str | Path, imu: int = 0) -> SampleSource:
 
 
 def source_from_bench(result) -> SampleSource:
-    """A source from a JSBSim bench run (:func:`gyrovert.sim.bench.run_bench`): the IMU samples that reached the
+    """A source from a JSBSim bench run (:func:`gyrovert.sim.bench.run.run_bench`): the IMU samples that reached the
     estimator, their truth, and the airspeed / GPS velocity at the samples that carry one."""
     imu, aiding = result.imu, result.aiding
     return SampleSource(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, result.q_true, aiding.airspeed_m_s,

@@ -1,12 +1,12 @@
 """``gyrovert sim suite``: a seeded Monte-Carlo bench over airframes x manoeuvres x sensor conditions.
 
-Each run flies one manoeuvre on one JSBSim airframe (:mod:`gyrovert.sim.airframes`,
-:mod:`gyrovert.sim.manoeuvres`), draws
+Each run flies one manoeuvre on one JSBSim airframe (:mod:`gyrovert.sim.flight.airframes`,
+:mod:`gyrovert.sim.flight.manoeuvres`), draws
 its sensor conditions from its own seed (an IMU preset and the preset's random errors, IMU jitter and
 gaps, GNSS velocity at 5 or 10 Hz, 50-200 ms late, with dropouts, lagged noisy airspeed), and runs every
 estimator on the identical stream: gyrovert aided (GNSS velocity and airspeed), gyrovert unaided, VQF and
 x-io Fusion. Scores are tilt (inclination) errors against JSBSim's truth after a 5-s warm-up
-(:mod:`gyrovert.sim.scoring`).
+(:mod:`gyrovert.sim.bench.scoring`).
 
 The run list is fixed (:func:`run_list`): every manoeuvre an airframe flies, two seeds each (``full``;
 the quadcopter, in both halves, four), or three short runs (``small``, for the test suite). Seeds come
@@ -32,12 +32,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import references
-from .airframes import AIRFRAMES, Airframe
-from .imu_model import preset
-from .scoring import bias_floor_deg, score
-from .suite_flight import fly_manoeuvre, load_factor_range
-from .suite_sensors import SensorSpec, make_streams
+from gyrovert.sim.bench import references
+from gyrovert.sim.bench.scoring import bias_floor_deg, score
+from gyrovert.sim.flight.airframes import AIRFRAMES, Airframe
+from gyrovert.sim.flight.suite_flight import fly_manoeuvre, load_factor_range
+from gyrovert.sim.sensors.imu_model import preset
+from gyrovert.sim.sensors.suite_sensors import SensorSpec, make_streams
 
 __all__ = ["RunSpec", "run_list", "draw_spec", "run_one", "compare", "Margins", "ESTIMATORS", "TARGET_RMSE_DEG",
            "TARGET_MAX_DEG", "summarise"]

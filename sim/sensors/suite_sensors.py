@@ -1,9 +1,9 @@
 """The suite's sensor streams: the IMU with timestamp jitter and gaps, GNSS velocity late and with dropouts,
 airspeed lagged and noisy. Everything is drawn from one seed.
 
-What a real flight controller hands a companion estimator, beyond :mod:`gyrovert.sim.aiding`'s clean version:
+What a real flight controller hands a companion estimator, beyond :mod:`gyrovert.sim.sensors.aiding`'s clean version:
 
-* IMU: the preset's errors (drawn per run by :func:`gyrovert.sim.imu_model.simulate_imu`), timestamp jitter as a
+* IMU: the preset's errors (drawn per run by :func:`gyrovert.sim.sensors.imu_model.simulate_imu`), timestamp jitter as a
   fraction of the period (the sensor's clock against the autopilot's), and gaps: spans of samples that
   never arrive (a bus stall, a logging hiccup); the next sample comes after a long ``dt``.
 * GNSS velocity at 5 or 10 Hz: each fix is the true velocity at its measurement instant plus noise,
@@ -19,14 +19,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .imu_model import ImuErrorModel, ImuRecord, simulate_imu
+from gyrovert.sim.sensors.imu_model import ImuErrorModel, ImuRecord, simulate_imu
 
 __all__ = ["SensorSpec", "Streams", "make_streams"]
 
 
 @dataclass(frozen=True)
 class SensorSpec:
-    """The sensor conditions of one run (drawn by :func:`gyrovert.sim.suite.draw_spec`)."""
+    """The sensor conditions of one run (drawn by :func:`gyrovert.sim.bench.suite.draw_spec`)."""
 
     imu_jitter_frac: float
     """1-sigma timestamp jitter as a fraction of the IMU period (clipped to +-0.4 period)."""

@@ -19,8 +19,7 @@ import math
 from dataclasses import dataclass
 
 from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
-
-from .jsbsim_adapter import FlightState, JsbsimAircraft
+from gyrovert.sim.flight.jsbsim_adapter import FlightState, JsbsimAircraft
 
 __all__ = ["QuadCommand", "QuadPilot", "MOTORS"]
 

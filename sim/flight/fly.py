@@ -9,10 +9,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from gyrovert.estimator import quaternion
-
-from .autopilot import Autopilot
-from .jsbsim_adapter import FlightState, JsbsimAircraft
-from .scenarios import PhaseContext, Scenario
+from gyrovert.sim.flight.autopilot import Autopilot
+from gyrovert.sim.flight.jsbsim_adapter import FlightState, JsbsimAircraft
+from gyrovert.sim.flight.scenarios import PhaseContext, Scenario
 
 __all__ = ["Flight", "fly"]
 

@@ -63,16 +63,16 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="with --log: the IMU instance to play (default 0)")
     hidden_alias(p, "--log-imu", "imu", type=int)
     p.add_argument("--mag", choices=("auto", "on", "off"), default="auto",
-                   help="simulate the magnetometer (sim/mag_model.py) and run the 9-axis column gyrovert_9d; with "
-                        "--mavlink it is sent in the IMU messages (auto = on; off: none)")
+                   help="simulate the magnetometer (sim/sensors/mag_model.py) and run the 9-axis column "
+                        "gyrovert_9d; with --mavlink it is sent in the IMU messages (auto = on; off: none)")
     add_filter_arguments(p)
-    from .suite_cli import add_suite_arguments
+    from gyrovert.sim.cli.suite import add_suite_arguments
 
     add_suite_arguments(p)
 
 
 def _list() -> int:
-    from .scenarios import SCENARIOS
+    from gyrovert.sim.flight.scenarios import SCENARIOS
 
     for s in SCENARIOS.values():
         print(f"{s.name:<11} {'/'.join(s.aircraft):<10} {s.default_duration_s:>5.0f} s  {s.description}")
@@ -118,7 +118,7 @@ def write_outputs(result, out: Path, plot: bool = True) -> dict:
     report["estimate_csv_is"] = "gyrovert_aided" if "gyrovert_aided" in result.scores else "gyrovert"
     write_json(out / "report.json", report, indent=1)
     if plot:
-        from .plot import plot_attitude
+        from gyrovert.sim.bench.plot import plot_attitude
 
         plot_attitude(result, out / "attitude.png")
     return report
@@ -139,7 +139,7 @@ def run(args: argparse.Namespace) -> int:
     if args.log is not None:
         return _from_log(args)
     if args.scenario == "suite":
-        from .suite_cli import run_suite
+        from gyrovert.sim.cli.suite import run_suite
 
         return run_suite(args)
     if not args.scenario or not (args.output or args.mavlink):
@@ -155,13 +155,12 @@ def run(args: argparse.Namespace) -> int:
         return 2
 
     from gyrovert.mavlink_bridge.cli.progress import ProgressBar
-
-    from .bench import run_bench
-    from .jsbsim_adapter import TrimError
+    from gyrovert.sim.bench.run import run_bench
+    from gyrovert.sim.flight.jsbsim_adapter import TrimError
 
     bar = ProgressBar(f"gyrovert sim {args.scenario}", unit=" s simulated")
     try:
-        from .bench import ESTIMATORS
+        from gyrovert.sim.bench.run import ESTIMATORS
 
         estimators = tuple(e for e in ESTIMATORS if e != "gyrovert_9d" or args.mag != "off")
         result = run_bench(args.scenario, aircraft=args.aircraft, imu_preset=args.imu_model,
@@ -179,8 +178,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"  wrote {args.output}/imu.csv, truth.csv, estimate.csv, report.json"
               f"{'' if args.no_plot else ', attitude.png'}")
     if args.mavlink:
-        from .vfc_cli import fly_source
-        from .virtual_fc import source_from_bench
+        from gyrovert.sim.cli.vfc import fly_source
+        from gyrovert.sim.vfc.virtual_fc import source_from_bench
 
         return fly_source(source_from_bench(result), ["--mavlink", args.mavlink, "--autopilot", args.autopilot,
                                                       "--speedup", str(args.speedup), *_filter_argv(args)])
@@ -191,8 +190,8 @@ def _from_log(args: argparse.Namespace) -> int:
     """``gyrovert sim --log LOG --mavlink URL``: a recorded flight played by the virtual flight controller."""
     if not args.mavlink or args.scenario or args.output:
         return fail(PROG, "--log LOG needs --mavlink URL, and no SCENARIO or -o")
-    from .vfc_cli import fly_source
-    from .virtual_fc import source_from_log
+    from gyrovert.sim.cli.vfc import fly_source
+    from gyrovert.sim.vfc.virtual_fc import source_from_log
 
     try:
         source = source_from_log(args.log, args.imu)
@@ -203,6 +202,6 @@ def _from_log(args: argparse.Namespace) -> int:
 
 
 def _filter_argv(args: argparse.Namespace) -> list[str]:
-    from .vfc_cli import _filter_flags
+    from gyrovert.sim.cli.vfc import _filter_flags
 
     return _filter_flags(args)

@@ -18,7 +18,7 @@ the manoeuvres listed for it. Measured, and why some are not flown:
   pilot recovers), the take-off of the c182 (full throttle on the runway, it does not move).
 * ``F450`` (the quadcopter) loads, but its own flight-control file reads ``sensor/imu/gyroZ_rps`` from a
   sensor system that is not shipped; it is flown here through its per-motor inputs
-  (``fcs/cmd??_ext_nd``) by :mod:`gyrovert.sim.multicopter` instead.
+  (``fcs/cmd??_ext_nd``) by :mod:`gyrovert.sim.flight.multicopter` instead.
 
 The TUNE / CHECK split is by airframe (fixed, documented in the README): tune on the TUNE half, report the
 CHECK half; a change that helps one and hurts the other is rejected. The F450 is the only multicopter, so
@@ -29,8 +29,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
-from .autopilot import GAINS, Gains
-from .jsbsim_adapter import KT_TO_M_S
+from gyrovert.sim.flight.autopilot import GAINS, Gains
+from gyrovert.sim.flight.jsbsim_adapter import KT_TO_M_S
 
 __all__ = ["Airframe", "AIRFRAMES", "PLANE_MANOEUVRES", "MULTICOPTER_MANOEUVRES", "get_airframe"]
 
@@ -46,7 +46,8 @@ class Airframe:
     name: str
     """JSBSim model directory in the wheel (``aircraft/NAME``)."""
     kind: str
-    """``plane`` (the loops of :mod:`gyrovert.sim.autopilot`) or ``multicopter`` (:mod:`gyrovert.sim.multicopter`)."""
+    """``plane`` (the loops of :mod:`gyrovert.sim.flight.autopilot`) or ``multicopter``
+    (:mod:`gyrovert.sim.flight.multicopter`)."""
     split: str
     """``tune`` or ``check`` (the multicopter: ``both``, split by seed)."""
     description: str
@@ -132,7 +133,7 @@ AIRFRAMES: dict[str, Airframe] = {a.name: a for a in (
              _prop_gains(100 * KT_TO_M_S, yaw=0.25), accel_slow_m_s=75 * KT_TO_M_S, trim=False, throttle0=0.9,
              settle_s=15.0, manoeuvres=NO_LOOP_NO_TAKEOFF),
     # ---- both, by seed ----
-    Airframe("F450", "multicopter", "both", "DJI F450 quadcopter, 1.4 kg (motors driven by sim.multicopter)",
+    Airframe("F450", "multicopter", "both", "DJI F450 quadcopter, 1.4 kg (motors driven by sim/flight/multicopter.py)",
              100.0, 0.0, None, manoeuvres=MULTICOPTER_MANOEUVRES, trim=False, settle_s=3.0),
 )}
 

@@ -8,20 +8,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from gyrovert.estimator import Estimate, FilterParams
-
-from . import references
-from .aiding import Aiding, AidingModel, simulate_aiding
-from .flight import Flight, fly
-from .imu_model import ImuRecord, preset, simulate_imu
-from .scenarios import get_scenario
-from .scoring import bias_floor_deg, score
+from gyrovert.sim.bench import references
+from gyrovert.sim.bench.scoring import bias_floor_deg, score
+from gyrovert.sim.flight.fly import Flight, fly
+from gyrovert.sim.flight.scenarios import get_scenario
+from gyrovert.sim.sensors.aiding import Aiding, AidingModel, simulate_aiding
+from gyrovert.sim.sensors.imu_model import ImuRecord, preset, simulate_imu
 
 __all__ = ["BenchResult", "run_bench", "ESTIMATORS"]
 
 ESTIMATORS = ("gyrovert", "gyrovert_aided", "plain", "vqf", "fusion", "accel_only", "gyrovert_9d")
 """Columns of the report, in order: gyrovert unaided and aided by the bench's airspeed and GPS velocity,
 the plain filter, the references, accelerometer-only tilt, and ``gyrovert_9d``: the aided filter with the
-simulated magnetometer (:mod:`gyrovert.sim.mag_model`) and the heading stage."""
+simulated magnetometer (:mod:`gyrovert.sim.sensors.mag_model`) and the heading stage."""
 
 
 @dataclass
@@ -104,8 +103,7 @@ def _nine_axis(t, gyro, accel, q_true, aiding, params, mag_model, seed: int) -> 
 
     from gyrovert import estimator
     from gyrovert.estimator.heading import HeadingParams
-
-    from .mag_model import MagnetometerModel, simulate_magnetometer
+    from gyrovert.sim.sensors.mag_model import MagnetometerModel, simulate_magnetometer
 
     model = mag_model or MagnetometerModel()
     mag = simulate_magnetometer(t, q_true, model, seed=seed)

@@ -24,7 +24,7 @@ LABELS = {"gyrovert_aided": "aided", "gyrovert": "unaided", "vqf": "VQF", "fusio
 def add_suite_arguments(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("suite (gyrovert sim suite [options]; -o DIR, --seed and --rate-hz apply too)")
     g.add_argument("--split", choices=("tune", "check", "all"), default="all",
-                   help="run the TUNE half, the CHECK half or all (the fixed assignment: sim/suite.py)")
+                   help="run the TUNE half, the CHECK half or all (the fixed assignment: sim/bench/suite.py)")
     g.add_argument("--small", action="store_true", help="three short runs at 100 Hz (the test suite's form)")
     g.add_argument("--seeds", type=int, default=2, metavar="N", help="seeds per airframe and manoeuvre (default 2)")
     g.add_argument("--only", metavar="TEXT", help="only runs whose id (airframe/manoeuvre/k) contains TEXT")
@@ -41,7 +41,7 @@ def add_suite_arguments(p: argparse.ArgumentParser) -> None:
                    help="absolute tilt-max margin of --baseline (default 0.2 deg)")
     g.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                    help="what-if: override a drawn sensor condition in every run, e.g. gnss_latency_s=0, "
-                        "imu_gaps= (none), gnss_dropouts=10:2 (sim/suite_sensors.py SensorSpec); repeatable")
+                        "imu_gaps= (none), gnss_dropouts=10:2 (sim/sensors/suite_sensors.py SensorSpec); repeatable")
     g.add_argument("--fail-on-target", action="store_true",
                    help="also exit 1 when gyrovert aided misses issue 13's target (RMSE < 0.5, max < 1.5 deg)")
 
@@ -53,7 +53,7 @@ def _cell(s: dict | None) -> str:
 
 
 def format_table(results: list[dict], regressions: dict[str, list[str]] | None = None) -> str:
-    from .suite import ESTIMATORS, TARGET_MAX_DEG, TARGET_RMSE_DEG, meets_target, summarise
+    from gyrovert.sim.bench.suite import ESTIMATORS, TARGET_MAX_DEG, TARGET_RMSE_DEG, meets_target, summarise
 
     head = (f"{'run':<22}{'half':<6}{'IMU':<10}{'GNSS':>9}{'n [g]':>10}{'floor':>6}"
             + "".join(f"{LABELS[e]:>12}" for e in ESTIMATORS) + f"{'target':>8}{'wall':>6}")
@@ -94,12 +94,12 @@ def junit_xml(results: list[dict], regressions: dict[str, list[str]] | None, fai
               total_s: float) -> bytes:
     """One testcase per run: an error when it could not fly, a failure when it regressed (or missed the
     target with ``fail_on_target``); every score is a property."""
-    from .suite import TARGET_MAX_DEG, TARGET_RMSE_DEG, meets_target
+    from gyrovert.sim.bench.suite import TARGET_MAX_DEG, TARGET_RMSE_DEG, meets_target
 
     suite = ET.Element("testsuite", name="gyrovert sim suite", tests=str(len(results)), time=f"{total_s:.3f}")
     failures = errors = 0
     for r in results:
-        case = ET.SubElement(suite, "testcase", classname=f"gyrovert.sim.suite.{r['split']}.{r['airframe']}",
+        case = ET.SubElement(suite, "testcase", classname=f"gyrovert.sim.bench.suite.{r['split']}.{r['airframe']}",
                              name=f"{r['manoeuvre']}/{r['k']}", time=f"{r.get('wall_s', 0.0):.3f}")
         props = ET.SubElement(case, "properties")
         for key in ("seed", "imu"):
@@ -138,7 +138,15 @@ def _load_baseline(path: Path) -> list[dict]:
 def run_suite(args: argparse.Namespace) -> int:
     from functools import partial
 
-    from .suite import Margins, compare, meets_target, parse_sensor_overrides, run_list, run_one, summarise
+    from gyrovert.sim.bench.suite import (
+        Margins,
+        compare,
+        meets_target,
+        parse_sensor_overrides,
+        run_list,
+        run_one,
+        summarise,
+    )
 
     try:
         specs = run_list("small" if args.small else "full", args.split, args.seed, args.rate_hz, args.seeds)

@@ -1,7 +1,8 @@
 """Fly one suite manoeuvre on one airframe and record the truth at every IMU instant.
 
-The loop of :func:`gyrovert.sim.flight.fly`, for any airframe of :mod:`gyrovert.sim.airframes`: the pilot is the plane
-autopilot (with the loop mode of :class:`gyrovert.sim.manoeuvres.LoopCommand`) or the quadcopter pilot, and it
+The loop of :func:`gyrovert.sim.flight.fly.fly`, for any airframe of :mod:`gyrovert.sim.flight.airframes`: the
+pilot is the plane
+autopilot (with the loop mode of :class:`gyrovert.sim.flight.manoeuvres.LoopCommand`) or the quadcopter pilot, and it
 acts at every JSBSim step (at least 100 Hz for planes, 400 Hz for the quadcopter, whose rate loops need it).
 """
 
@@ -16,20 +17,20 @@ import numpy as np
 
 from gyrovert.estimator import quaternion
 from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
-
-from .airframes import Airframe
-from .autopilot import Autopilot, Command
-from .flight import Flight, _row
-from .jsbsim_adapter import FlightState, JsbsimAircraft
-from .manoeuvres import LoopCommand, build_plan
-from .multicopter import QuadPilot
-from .scenarios import PhaseContext
+from gyrovert.sim.flight.airframes import Airframe
+from gyrovert.sim.flight.autopilot import Autopilot, Command
+from gyrovert.sim.flight.fly import Flight, _row
+from gyrovert.sim.flight.jsbsim_adapter import FlightState, JsbsimAircraft
+from gyrovert.sim.flight.manoeuvres import LoopCommand, build_plan
+from gyrovert.sim.flight.multicopter import QuadPilot
+from gyrovert.sim.flight.scenarios import PhaseContext
 
 __all__ = ["fly_manoeuvre", "PlanePilot"]
 
 
 class PlanePilot:
-    """:class:`gyrovert.sim.autopilot.Autopilot`, plus the loop: elevator PI on the load factor, aileron keeping the
+    """:class:`gyrovert.sim.flight.autopilot.Autopilot`, plus the loop: elevator PI on the load factor, aileron
+    keeping the
     wings level in the loop's plane."""
 
     def __init__(self, airframe: Airframe, dt_s: float, throttle0: float) -> None:

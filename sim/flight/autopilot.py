@@ -20,8 +20,7 @@ import math
 from dataclasses import dataclass
 
 from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
-
-from .jsbsim_adapter import FlightState
+from gyrovert.sim.flight.jsbsim_adapter import FlightState
 
 __all__ = ["Gains", "GAINS", "Command", "Autopilot"]
 

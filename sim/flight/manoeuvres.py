@@ -1,6 +1,6 @@
-"""The suite's manoeuvre classes, built for any airframe of :mod:`gyrovert.sim.airframes`.
+"""The suite's manoeuvre classes, built for any airframe of :mod:`gyrovert.sim.flight.airframes`.
 
-Same vocabulary as :mod:`gyrovert.sim.scenarios` (a :class:`~sim.scenarios.Plan` of phases, each a command
+Same vocabulary as :mod:`gyrovert.sim.flight.scenarios` (a :class:`~sim.scenarios.Plan` of phases, each a command
 function of the state), parameterised by the airframe's speeds and limits instead of by name:
 
 * planes: ``turn60`` (coordinated level turn at 60 deg bank, 2 g), ``loop`` (a loop at a held load
@@ -19,10 +19,10 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from .airframes import Airframe
-from .autopilot import Command
-from .multicopter import QuadCommand
-from .scenarios import Phase, PhaseContext, Plan
+from gyrovert.sim.flight.airframes import Airframe
+from gyrovert.sim.flight.autopilot import Command
+from gyrovert.sim.flight.multicopter import QuadCommand
+from gyrovert.sim.flight.scenarios import Phase, PhaseContext, Plan
 
 __all__ = ["LoopCommand", "build_plan", "BUILDERS"]
 

@@ -54,7 +54,7 @@ def _module_text(module: ModuleType) -> str:
     text = inspect.getsource(module)
     text = re.sub(r"^from __future__ import annotations\n", "", text, flags=re.M)
     text = re.sub(r"^from \.(quaternion|kernel) import (\([^)]*\)|.*)\n", "", text, flags=re.M)
-    text = re.sub(r"^from \.types import ", "from estimator.types import ", text, flags=re.M)
+    text = re.sub(r"^from \.types import ", "from gyrovert.estimator.types import ", text, flags=re.M)
     if re.search(r"^from \.|^import (?!math\b)", text, flags=re.M):
         raise RuntimeError(f"{module.__name__} imports something the compiled path does not provide")
     return text

@@ -59,7 +59,11 @@ def _assert_estimates_equal(a, b):
 
 @pytest.mark.skipif(os.environ.get("GYROVERT_PURE_PYTHON", "") not in ("", "0"), reason="GYROVERT_PURE_PYTHON set")
 def test_default_backend_is_compiled():
-    assert estimator.backend() == "numba"
+    from gyrovert.estimator import _compiled
+
+    assert estimator.backend() == "numba", _compiled._state.get("error")
+    # and so it is outside the source tree (the generated kernel imports the installed package only)
+    assert _run("from gyrovert import estimator; print(estimator.backend())") == "numba"
     assert ComplementaryFilter().backend == "numba"
     assert ComplementaryFilter(backend="python").backend == "python"
 
@@ -140,23 +144,24 @@ def test_attitude_record_is_immutable_and_reads_like_before():
 
 def _run(code: str, **env_extra) -> str:
     env = dict(os.environ, **env_extra)
+    # run outside the source tree, so that the installed package (gyrovert.*) is what is imported
     return subprocess.run([sys.executable, "-c", code], check=True, capture_output=True, text=True, env=env,
-                          cwd=ROOT).stdout.strip()
+                          cwd=ROOT.parent).stdout.strip()
 
 
 def test_import_does_not_load_numba():
-    assert _run("import sys, estimator, mavlink_bridge.cli; print('numba' in sys.modules)") == "False"
+    assert _run("import sys, gyrovert.estimator, gyrovert.mavlink_bridge.cli; print('numba' in sys.modules)") == "False"
 
 
 def test_environment_selects_pure_python():
-    code = "import sys, estimator; print(estimator.backend(), 'numba' in sys.modules)"
+    code = "import sys; from gyrovert import estimator; print(estimator.backend(), 'numba' in sys.modules)"
     assert _run(code, GYROVERT_PURE_PYTHON="1") == "python False"
 
 
 def test_no_writable_cache_falls_back_to_compiling_in_memory(tmp_path):
     blocker = tmp_path / "not-a-directory"
     blocker.write_text("")
-    code = ("import estimator, numpy as np; b = estimator.backend(); "
+    code = ("from gyrovert import estimator; import numpy as np; b = estimator.backend(); "
             "e = estimator.estimate(np.arange(3) * 0.01, np.zeros((3, 3)), [[0, 0, -9.81]] * 3); "
             "print(b, e.status[-1])")
     out = _run(code, GYROVERT_CACHE_DIR=str(blocker / "cache"))

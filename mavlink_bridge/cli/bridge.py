@@ -22,7 +22,7 @@ from pathlib import Path
 
 from ..files.config import field_docs, load_toml
 from .common import check_outputs
-from .filter_options import add_filter_arguments, params_from_args
+from .filter_options import _plain, _unit_metavar, add_filter_arguments, params_from_args
 
 HELP = "live: read the autopilot's IMU over MAVLink, send ATTITUDE back"
 
@@ -33,12 +33,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     docs = field_docs(BridgeOptions)
     for f in dataclasses.fields(BridgeOptions):
         flag = "--" + f.name.replace("_", "-")
-        kwargs: dict = {"dest": f"bridge_{f.name}", "default": None, "help": docs[f.name].replace("%", "%%")}
+        kwargs: dict = {"dest": f"bridge_{f.name}", "default": None, "help": _plain(docs[f.name]).replace("%", "%%")}
         if f.type in ("bool", bool):
             kwargs["action"] = argparse.BooleanOptionalAction
         else:
             kwargs["type"] = {"int": int, "float": float, "str": str}.get(str(f.type), str)
-            kwargs["metavar"] = "URL" if f.name == "connect" else "X"
+            if f.name == "connect":
+                kwargs["metavar"] = "URL"
+            elif kwargs["type"] is str:
+                kwargs["metavar"] = f.name.split("_")[-1].upper()
+            else:
+                unit = _unit_metavar(f.name)
+                kwargs["metavar"] = "N" if unit == "X" and kwargs["type"] is int else unit
         p.add_argument(flag, **kwargs)
     add_filter_arguments(p)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import re
 from pathlib import Path
 
 from gyrovert.estimator import FilterParams
@@ -18,6 +19,22 @@ ALIASES: dict[str, str] = {
 }
 
 
+# The unit suffixes of the field names (the project's naming rule), longest first, as they read in a metavar.
+_UNITS = (("_hz", "HZ"), ("_rad_sqrt_s", "RAD/SQRT(S)"), ("_m_s_sqrt_s", "M/S/SQRT(S)"), ("_rad_s", "RAD/S"), ("_m_s2", "M/S^2"),
+          ("_m_s", "M/S"), ("_rad", "RAD"), ("_s", "S"))
+
+
+def _unit_metavar(name: str) -> str:
+    """The option's value placeholder from its field name's unit: ``tau_min_s`` -> ``S``."""
+    return next((m for suffix, m in _UNITS if name.endswith(suffix)), "X")
+
+
+def _plain(doc: str) -> str:
+    """A field's docstring as help text: without the reStructuredText markup (``x``, :mod:`x`)."""
+    doc = re.sub(r":(?:mod|func|class|meth):`~?([^`]+)`", r"\1", doc)
+    return doc.replace("``", "")
+
+
 def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
     group = parser.add_argument_group("filter parameters (see README: Parameters)")
     group.add_argument("--config", type=Path, metavar="FILE",
@@ -28,13 +45,13 @@ def add_filter_arguments(parser: argparse.ArgumentParser) -> None:
         flags = [f"--{f.name.replace('_', '-')}"]
         if f.name in ALIASES:
             flags.insert(0, ALIASES[f.name])
-        kwargs: dict = {"dest": f"param_{f.name}", "default": None, "help": docs[f.name].replace("%", "%%")}
+        kwargs: dict = {"dest": f"param_{f.name}", "default": None, "help": _plain(docs[f.name]).replace("%", "%%")}
         if f.type in ("bool", bool):
             kwargs.update(action=argparse.BooleanOptionalAction)
         elif f.name == "initial_gyro_bias_rad_s":
             kwargs.update(nargs=3, type=float, metavar=("BX", "BY", "BZ"))
         else:
-            kwargs.update(type=float, metavar="X")
+            kwargs.update(type=float, metavar=_unit_metavar(f.name))
         group.add_argument(*flags, **kwargs)
 
 

@@ -15,6 +15,7 @@ from .heading import HeadingEstimate, HeadingParams, estimate_heading
 from .params import FilterParams
 from .quaternion import conjugate_array, multiply_array, rotate_array, to_euler_array
 from .types import FilterState
+from .velocity_observer import O_ACTIVE, O_L
 
 __all__ = ["Estimate", "estimate", "estimate_offline"]
 
@@ -175,8 +176,30 @@ def _time_reversed(state: FilterState, t_start_s: float) -> FilterState | None:
     for i in (K.S_JX, K.S_JY, K.S_JZ, K.S_J_T, K.S_HWX, K.S_HWY, K.S_HWZ, K.S_HWN, K.S_HWE, K.S_HW_T):
         s[i] = 0.0
     s[K.S_AS_T] = s[K.S_GV_T] = t_start_s  # the last aiding samples are those of the first backward sample
+    s[K.S_OBS + O_ACTIVE] = 0.0  # the observer restarts (its velocity and buffer run forwards); its latency is kept
     return FilterState(q=state.q, gyro_bias_rad_s=tuple(-b for b in state.gyro_bias_rad_s), t_last_s=t_start_s,
                        initialised=True, memory=tuple(s[m:]))
+
+
+def _latency_s(state: FilterState) -> float:
+    """The GNSS latency the forward pass's velocity observer estimated (0 when it never ran)."""
+    if state.memory is None:
+        return 0.0
+    return float(state.memory[K.S_OBS + O_L - K.S_IW])
+
+
+def _late_again(t_back: np.ndarray, vel_back: np.ndarray, latency_s: float) -> np.ndarray:
+    """Reversed in time, a fix that arrived ``latency_s`` after its measurement would come that much *before*
+    it, which no causal filter can use: each fix is moved ``2 latency_s`` later (to the first sample at or
+    after), so the backward pass sees it as late as the forward one did."""
+    if latency_s <= 0.0:
+        return vel_back
+    rows = np.flatnonzero(np.isfinite(vel_back).all(axis=1))
+    dest = np.searchsorted(t_back, t_back[rows] + 2.0 * latency_s)
+    ok = dest < len(t_back)
+    out = np.full_like(vel_back, np.nan)
+    out[dest[ok]] = vel_back[rows[ok]]
+    return out
 
 
 def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None, *, airspeed_m_s=None,
@@ -201,7 +224,8 @@ def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = 
     t_back = t[-1] - t[::-1]
     gyro_back = -np.concatenate([gyro[-1:], gyro[:0:-1]], axis=0)
     as_back = None if airspeed_m_s is None else -np.asarray(airspeed_m_s, float)[::-1]
-    vel_back = None if vel_ned_m_s is None else -np.asarray(vel_ned_m_s, float)[::-1]
+    vel_back = None if vel_ned_m_s is None else _late_again(t_back, -np.asarray(vel_ned_m_s, float)[::-1],
+                                                             _latency_s(fwd.final_state))
     bwd = estimate(t_back, gyro_back, accel[::-1], params, initial_state=_time_reversed(fwd.final_state, t_back[0]),
                    airspeed_m_s=as_back, vel_ned_m_s=vel_back, backend=backend)
     q_b = bwd.q[::-1]

@@ -24,7 +24,9 @@ def coefficients(params: FilterParams) -> K.Coefficients:
     :class:`~estimator.kernel.Coefficients` taken from ``params`` by name, ``tau_s`` and ``tau_min_s``
     resolved, floats as floats (one compiled signature) and switches as booleans."""
     derived = {"tau_s": params.resolved_tau_s, "tau_min_s": params.effective_tau_min_s,
-               "adaptive_tau": params.adaptive_tau, "noise_known": params.noise_known}
+               "adaptive_tau": params.adaptive_tau, "noise_known": params.noise_known,
+               "observer_gyro_noise_rad_sqrt_s": params.observer_gyro_noise_rad_sqrt_s,
+               "observer_accel_noise_m_s_sqrt_s": params.observer_accel_noise_m_s_sqrt_s}
     values = {}
     for name in K.Coefficients._fields:
         value = derived[name] if name in derived else getattr(params, name)

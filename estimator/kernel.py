@@ -60,6 +60,18 @@ from .quaternion import (
     to_euler,
 )
 from .types import Status
+from .velocity_observer import (
+    O_BX,
+    O_QW,
+    O_START_TILT_SIGMA_RAD,
+    OBS_SIZE,
+    obs_active,
+    obs_fix,
+    obs_gap,
+    obs_propagate,
+    obs_start,
+    obs_stop,
+)
 
 # Status bits as module constants (plain ints, so a compiler sees them as constants).
 ST_INITIALISED = Status.INITIALISED
@@ -75,8 +87,16 @@ ST_AIDED_AIRSPEED = Status.AIDED_AIRSPEED
 ST_AIDED_VELOCITY = Status.AIDED_VELOCITY
 ST_GAP_HELD = Status.GAP_HELD
 ST_TURN = Status.STEADY_TURN
+ST_OBSERVER = Status.VELOCITY_OBSERVER
 
 SQRT2 = math.sqrt(2.0)
+COURSE_MIN_SPEED_M_S = 15.0
+"""Ground speed above which a vehicle with airspeed may take its GNSS course as a first heading (a 5 m/s
+cross-wind then crabs it by at most 20 deg, the observer's start sigma)."""
+HEADING_CONFIRM_RAD = math.radians(30.0)
+"""A heading window confirms the alignment when its horizontal velocity change is three times
+``heading_min_dv_m_s`` and points within this of the attitude's prediction: the range over which the velocity
+observer's linearisation about that heading holds (1.5 times its start sigma of 20 deg)."""
 
 # ---- state layout -------------------------------------------------------------------------
 # Declared once, here: (name, first slot, size, unit, meaning), numbered by _slots in the order written. The
@@ -134,6 +154,8 @@ S_JX, S_JY, S_JZ = _slots("interval", 3, "m/s", "specific force integrated in I 
 S_J_T = _slots("interval_t", 1, "s", "duration of that integral")
 S_HEAD_KNOWN = _slots("heading_known", 1, "1",
                       "1.0 once velocity aiding has aligned the heading; -1.0 lost (the recovery rule)")
+S_HEAD_CONF = _slots("heading_confirmed", 1, "count",
+                      "heading windows since the alignment that confirmed it (the velocity observer's start condition)")
 S_HWX, S_HWY, S_HWZ = _slots("heading_window", 3, "m/s", "heading window: specific force integrated in I")
 S_HWN, S_HWE = _slots("heading_window_dv", 2, "m/s", "heading window: horizontal velocity change, NED")
 S_HW_T = _slots("heading_window_t", 1, "s", "heading window: duration")
@@ -145,6 +167,7 @@ S_TDX, S_TDY, S_TDZ = _slots("turn_down", 3, "1", "steady-turn vertical (body fr
 S_TURN_T = _slots("turn_t", 1, "s", "how long the steady-turn test has held")
 S_NGYR, S_NACC, S_NOISE_T = _slots("rest_noise", 3, "(rad/s)^2, (m/s^2)^2, s",
                                    "at rest: mean square gyro and accel x, y deviation from their means; rest time")
+S_OBS = _slots("observer", OBS_SIZE, "mixed", "velocity observer (estimator/velocity_observer.py: O_* offsets)").start
 N_STATE = STATE_LAYOUT[-1][1] + STATE_LAYOUT[-1][2]
 
 
@@ -194,6 +217,13 @@ class Coefficients(NamedTuple):
     heading_aiding_tau_s: float
     heading_aiding_ref_accel_m_s2: float
     gnss_max_latency_s: float
+    velocity_observer: bool
+    gnss_vel_sigma_m_s: float
+    imu_scale_error: float
+    gyro_bias_walk_rad_s_sqrt_s: float
+    gnss_innovation_gate: float
+    observer_gyro_noise_rad_sqrt_s: float
+    observer_accel_noise_m_s_sqrt_s: float
 
 
 def _clip(x: float, lo: float, hi: float) -> float:
@@ -240,7 +270,7 @@ def _reset(s, c, gx: float, gy: float, gz: float, ax: float, ay: float, az: floa
     _set3(s, S_RGX, gx, gy, gz)
     _set3(s, S_RAX, ax, ay, az)
     for i in (S_REST_T, S_PLIN, S_PGYR, S_CRX, S_CRY, S_NERR, S_RAWN, S_GATED, S_GATED_T, S_FORCE_T, S_ELAPSED,
-              S_AS_N, S_AS_DOT, S_GV_N, S_JX, S_JY, S_JZ, S_J_T):
+              S_HEAD_CONF, S_AS_N, S_AS_DOT, S_GV_N, S_JX, S_JY, S_JZ, S_J_T):
         s[i] = 0.0
     s[S_TAU] = c.startup_tau_s if not c.plain else c.tau_s
 
@@ -271,6 +301,8 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
         hold, ay, az = _gap_vertical(s, c, t, gap, gy, gz, ax, ay, az, airspeed)
         if hold:
             _hold_across_gap(s, c, t, gx, gy, gz, airspeed)
+            if obs_active(s, S_OBS):
+                obs_gap(s, S_OBS, c, gap)
             return _finish(s, ST_INITIALISED | ST_GAP_HELD)
     if not initialised or gap > c.max_gap_s or gap < -c.max_gap_s:
         # First sample, a gap (not held), or time jumped back (reboot).
@@ -287,6 +319,8 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
         status = _plain_update(s, c, gap, gx, gy, gz, ax, ay, az, accel_norm, accel_ok)
     else:
         status = _gated_update(s, c, t, gap, gx, gy, gz, ax, ay, az, accel_ok, airspeed, vn, ve, vd)
+        if c.velocity_observer:
+            status = _observer_step(s, c, t, gap, gx, gy, gz, ax, ay, az, vn, ve, vd, status)
     s[S_T] = t
     s[S_N_USED] += 1.0
     return _finish(s, status)
@@ -325,6 +359,7 @@ def _hold_across_gap(s, c, t: float, gx: float, gy: float, gz: float, airspeed: 
 def _initialise(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
                 airspeed: float, vn: float, ve: float, vd: float) -> None:
     _reset(s, c, gx, gy, gz, ax, ay, az)
+    obs_stop(s, S_OBS)
     s[S_T] = t
     s[S_INIT] = 1.0
     s[S_N_USED] += 1.0
@@ -451,6 +486,10 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
         # force onto dv - g T (a wrong alignment, a start in a turn): the heading is unknown again, and the
         # next pair of windows aligns the whole attitude by TRIAD (-1: lost, not yet found)
         s[S_HEAD_KNOWN] = -1.0
+    if s[S_HEAD_KNOWN] > 0.5 and ex * ex + ey * ey >= 9.0 * limit * limit and abs(dpsi) < HEADING_CONFIRM_RAD:
+        s[S_HEAD_CONF] += 1.0
+    if s[S_HEAD_KNOWN] < 0.5:
+        s[S_HEAD_CONF] = 0.0
     unknown = s[S_HEAD_KNOWN] < 0.5
     alone = big and _consistent_after_yaw(mx, my, mz, ex, ey, ez, dpsi, limit)
     found, dpsi_triad = _align_from_windows(s, c, not (unknown and alone))  # moves this window on
@@ -996,6 +1035,53 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     _bias_at_rest(s, c, dt, at_rest)
     _set_q(s, S_QW, *renormalize(*multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz)))
     return status
+
+
+def _start_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> None:
+    """A wing-borne vehicle (it has airspeed) whose heading is not known yet points about where it flies: the
+    observer starts with the gated filter's tilt and the GNSS course as heading (within its start sigma, which
+    covers the crab of a 5 m/s cross-wind at ``COURSE_MIN_SPEED_M_S``), and a wider tilt sigma, since the gated
+    filter could not correct the tilt in a sustained acceleration without a heading."""
+    qw, qx, qy, qz = s[S_QW], s[S_QX], s[S_QY], s[S_QZ]
+    dpsi = math.atan2(ve, vn) - to_euler(qw, qx, qy, qz)[2]
+    qw, qx, qy, qz = renormalize(*multiply(math.cos(0.5 * dpsi), 0.0, 0.0, math.sin(0.5 * dpsi), qw, qx, qy, qz))
+    obs_start(s, S_OBS, c, t, qw, qx, qy, qz, s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd, 2.0 * O_START_TILT_SIGMA_RAD)
+    s[S_HEAD_KNOWN] = 1.0
+
+
+def _observer_step(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
+                   vn: float, ve: float, vd: float, status: int) -> int:
+    """The velocity observer beside the gated filter (estimator/velocity_observer.py). It starts at a fix once
+    the gated filter has aligned the heading, from the gated filter's attitude and bias; while it runs, the
+    output attitude and bias are its own and the gated filter is slaved to them (``q_A = q_obs q_I^-1``), so
+    either can carry on when the other stops. Through a GNSS dropout it coasts on the gyro (far better than
+    the accelerometer in a manoeuvre); it stops when no fix has arrived for ``hold_gap_s`` (the gated filter
+    goes on alone) or when its fixes stay rejected (then the heading is marked lost, the gated
+    filter re-aligns it by TRIAD and the observer restarts from that)."""
+    b = S_OBS
+    fix = math.isfinite(vn) and math.isfinite(ve) and math.isfinite(vd)
+    if obs_active(s, b):
+        obs_propagate(s, b, c, t, dt, gx, gy, gz, ax, ay, az)
+        if fix:
+            obs_fix(s, b, c, t, vn, ve, vd)
+            if not obs_active(s, b):
+                s[S_HEAD_KNOWN] = -1.0
+                s[S_HEAD_CONF] = 0.0
+        elif t - s[S_GV_T] > c.hold_gap_s:
+            obs_stop(s, b)
+    elif fix and c.heading_min_dv_m_s > 0.0:
+        if s[S_HEAD_KNOWN] > 0.5 and s[S_HEAD_CONF] > 0.5:
+            obs_start(s, b, c, t, s[S_QW], s[S_QX], s[S_QY], s[S_QZ], s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd,
+                      O_START_TILT_SIGMA_RAD)
+        elif s[S_AS_N] > 0.5 and vn * vn + ve * ve > COURSE_MIN_SPEED_M_S * COURSE_MIN_SPEED_M_S:
+            _start_on_course(s, c, t, vn, ve, vd)
+    if not obs_active(s, b):
+        return status
+    qw, qx, qy, qz = s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2], s[b + O_QW + 3]
+    _set_q(s, S_QW, qw, qx, qy, qz)
+    _set_q(s, S_AW, *renormalize(*multiply(qw, qx, qy, qz, s[S_IW], -s[S_IX], -s[S_IY], -s[S_IZ])))
+    _set3(s, S_BX, s[b + O_BX], s[b + O_BX + 1], s[b + O_BX + 2])
+    return status | ST_OBSERVER
 
 
 def record(s, i: int, q_out, rates_out, bias_out, diag_out) -> None:

@@ -23,12 +23,19 @@ _POSITIVE = (
     "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2", "gate_resume_angle_rad", "gate_recovery_s",
     "gate_recovery_on_s", "startup_tau_s", "aiding_timeout_s", "aiding_accel_tau_s",
     "heading_aiding_tau_s", "heading_window_s", "heading_aiding_ref_accel_m_s2", "turn_min_rate_rad_s",
-    "turn_consistency", "gnss_max_latency_s"
+    "turn_consistency", "gnss_max_latency_s", "gnss_vel_sigma_m_s", "gnss_innovation_gate"
 )
 _NON_NEGATIVE = (
     "min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s",
-    "heading_min_dv_m_s", "turn_min_duration_s"
+    "heading_min_dv_m_s", "turn_min_duration_s", "imu_scale_error", "gyro_bias_walk_rad_s_sqrt_s"
 )
+
+OBSERVER_GYRO_NOISE_RAD_SQRT_S = 3e-4
+"""The velocity observer's gyro noise density when ``gyro_arw_rad_sqrt_s`` is not given (rad/sqrt(s)):
+0.017 deg/s/sqrt(Hz), the upper end of MEMS data sheets (ICM-42688 0.0028, BMI088 0.014, MPU-6000 0.005)."""
+OBSERVER_ACCEL_NOISE_M_S_SQRT_S = 3e-3
+"""The velocity observer's accelerometer noise density when ``accel_vrw_m_s_sqrt_s`` is not given
+(m/s/sqrt(s)): 300 ug/sqrt(Hz), the upper end of MEMS data sheets (ICM-42688 70, BMI088 175, MPU-6000 400)."""
 
 DEFAULT_TAU_S = 2.0
 """Time constant used when neither ``tau_s`` nor both noise figures are given (s)."""
@@ -218,6 +225,32 @@ class FilterParams:
     (50-200 ms is usual). The recovery rule (a heading window the attitude does not explain re-aligns it)
     allows this times the window's change of acceleration for the shift of a late fix. Default 0.2 s."""
 
+    velocity_observer: bool = True
+    """Gated filter: with GNSS velocity, fuse it in the velocity-aided observer (an error-state Kalman filter
+    on attitude, velocity, gyro bias and GNSS latency: estimator/velocity_observer.py, theory sec. 6) once the
+    heading is aligned; False keeps the gated filter's own velocity aiding alone. Needs
+    ``heading_min_dv_m_s > 0`` (an observer started on an unknown heading would linearise about a wrong
+    one). Default True."""
+
+    gnss_vel_sigma_m_s: float = 0.3
+    """Velocity observer: 1-sigma noise of a GNSS horizontal velocity in flight (m/s; vertical twice that).
+    Default 0.3 m/s: a u-blox M8/M9 reports 0.05-0.2 static and more in flight; ArduPilot's EKF3 uses the same
+    0.3 (EK3_VELNE_M_NSE)."""
+
+    imu_scale_error: float = 0.01
+    """Velocity observer: scale-factor plus misalignment uncertainty of the calibrated IMU (fraction). The
+    rate and specific-force errors it causes, ``k |omega|`` and ``k |f|``, are treated as noise correlated over
+    1 s. Default 0.01: MEMS data sheets give +-0.5 % sensitivity and +-0.5-1 % cross-axis after calibration."""
+
+    gyro_bias_walk_rad_s_sqrt_s: float = 3e-5
+    """Velocity observer: random walk of the gyro bias (rad/s/sqrt(s)). Default 3e-5: a bias instability of
+    5 deg/h (2.4e-5 rad/s) wandering over 1 s to a minute, the MEMS data sheets' range."""
+
+    gnss_innovation_gate: float = 5.0
+    """Velocity observer: a fix whose normalised innovation exceeds this many sigmas is rejected; none
+    accepted for ``aiding_timeout_s`` stops the observer (the gated filter re-aligns, the observer restarts).
+    Default 5, ArduPilot EKF3's EK3_VEL_I_GATE."""
+
     def __post_init__(self) -> None:
         if self.tau_s is not None and not (_finite(self.tau_s) and self.tau_s > 0.0):
             raise ValueError(f"tau_s must be a finite time constant > 0 in seconds (or None), got {self.tau_s!r}")
@@ -237,7 +270,7 @@ class FilterParams:
             value = getattr(self, name)
             if not (_finite(value) and value >= 0.0):
                 raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-        for name in ("plain", "gate_enabled", "turn_vertical"):
+        for name in ("plain", "gate_enabled", "turn_vertical", "velocity_observer"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
         if self.hold_gap_s < self.max_gap_s:
@@ -253,6 +286,18 @@ class FilterParams:
     def noise_known(self) -> bool:
         """True when both noise figures are given, so eqs. (6) and (7) apply."""
         return self.gyro_arw_rad_sqrt_s is not None and self.accel_vrw_m_s_sqrt_s is not None
+
+    @property
+    def observer_gyro_noise_rad_sqrt_s(self) -> float:
+        """The velocity observer's gyro noise density: ``gyro_arw_rad_sqrt_s`` when given, else
+        :data:`OBSERVER_GYRO_NOISE_RAD_SQRT_S`."""
+        return self.gyro_arw_rad_sqrt_s if self.gyro_arw_rad_sqrt_s is not None else OBSERVER_GYRO_NOISE_RAD_SQRT_S
+
+    @property
+    def observer_accel_noise_m_s_sqrt_s(self) -> float:
+        """The velocity observer's accelerometer noise density: ``accel_vrw_m_s_sqrt_s`` when given, else
+        :data:`OBSERVER_ACCEL_NOISE_M_S_SQRT_S`."""
+        return self.accel_vrw_m_s_sqrt_s if self.accel_vrw_m_s_sqrt_s is not None else OBSERVER_ACCEL_NOISE_M_S_SQRT_S
 
     @property
     def adaptive_tau(self) -> bool:

@@ -43,6 +43,9 @@ class Status:
     """The specific force was compensated with the acceleration from NED (GPS) velocity."""
     STEADY_TURN = 4096
     """Unaided, a steady coordinated turn was recognised: the rotation axis served as the vertical."""
+    VELOCITY_OBSERVER = 8192
+    """The attitude is the velocity observer's (GNSS velocity fused in the error-state filter of
+    ``estimator/velocity_observer.py``); the gated filter runs beside it, slaved to its attitude."""
     GAP_HELD = 2048
     """A gap longer than ``max_gap_s`` (but not longer than ``hold_gap_s``), during which the vehicle was
     accelerating (the accelerometer's norm is not g), was not integrated: the attitude was held across it."""

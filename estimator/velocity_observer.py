@@ -1,0 +1,473 @@
+"""The velocity-aided observer: an error-state Kalman filter on attitude, NED velocity, gyro bias and the
+GNSS latency, run beside the gated filter whenever GNSS velocity arrives (theory sec. 6).
+
+Why a second filter: with GNSS velocity, gravity in NED is known as ``dv/dt - f_ned``; fused as a velocity
+measurement it makes the whole attitude observable (heading too, whenever the horizontal acceleration is not
+zero) and the gyro bias an integral state, without any acceleration gate: the "acceleration" is measured,
+not rejected. The gains follow from the noise (the covariance), not from time constants fitted on a trial.
+
+Error state (10): ``dtheta`` (rad, NED, the attitude error on the left: ``R_true = (I + [dtheta x]) R``),
+``dv`` (m/s, NED), ``db`` (rad/s, body FRD gyro bias), ``dL`` (s, GNSS latency). Continuous model:
+
+* ``dtheta' = -R db + w_g`` (gyro noise; its density grows with ``imu_scale_error * |omega|``),
+* ``dv' = -[(R f) x] dtheta + w_a`` (accelerometer noise; grows with ``imu_scale_error * |f|``),
+* ``db' = w_b`` (bias random walk), ``dL' = 0``.
+
+The covariance is propagated every ``O_COV_STEP_S`` (not per sample: the transition over the step is built
+from the integrals of ``R dt`` and ``R f dt``, exact to first order, so the cost does not grow with the IMU
+rate). A fix ``z`` stamped ``t`` measures the velocity at ``t - L``: the predicted value is read from a ring
+buffer of the velocity increments, ``v(t - L) = v(t) - (C(t) - C(t - L))``; the measurement model is
+``z = v(t - L) + dv + [dV_f x] dtheta - a(t - L) dL`` with ``dV_f`` the specific force integrated since
+``t - L`` and ``a`` the acceleration then (the latency error shifts the fix along the acceleration). So a
+late fix is compared with the velocity it measured, and the latency itself is estimated (observable while
+the acceleration changes; it stays at its prior in steady flight, where it does not matter).
+
+A fix whose normalised innovation exceeds ``gnss_innovation_gate`` sigmas is rejected (a glitch); when no
+fix has been accepted for ``aiding_timeout_s`` while fixes arrive, the observer is inconsistent with the
+data (a wrong alignment) and stops: the gated filter then re-aligns the heading and the observer restarts
+from it. That is its one recovery rule.
+
+Everything here is scalar arithmetic on the flat state vector ``s`` from offset ``b`` (the observer's
+block in :data:`gyrovert.estimator.kernel.STATE_LAYOUT`), so the numba path compiles the same text.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .quaternion import multiply, renormalize, rotate_body_to_earth, rotation_vector_to_quat
+
+N_ERR = 10
+"""Error-state size: dtheta (3), dv (3), db (3), dL (1)."""
+O_ACTIVE = 0
+O_QW = 1  # attitude body FRD -> NED (4)
+O_VN = 5  # velocity NED (3), m/s
+O_BX = 8  # gyro bias (3), rad/s
+O_L = 11  # GNSS latency estimate, s
+O_CN = 12  # cumulative velocity increment integral of (R f + g) dt (3), m/s
+O_IT = 15  # covariance step accumulators: time, int R dt (9), int R f dt (3), int |omega|^2 dt, int |f|^2 dt
+O_IR = 16
+O_IF = 25
+O_W2 = 28
+O_F2 = 29
+O_LAST_OK_T = 30  # time of the last accepted fix
+O_NIS = 31  # normalised innovation squared of the last fix
+O_N_FIX = 32  # fixes accepted since the start
+O_N_REJ = 33  # fixes rejected since the start
+O_RB_HEAD = 34  # ring buffer: index of the newest entry, entries held, time of the newest
+O_RB_COUNT = 35
+O_RB_T = 36
+O_T = 37  # time of the last propagation
+O_PW = 38  # the previous sample's body rate (3, rad/s) and specific force (3, m/s^2)
+O_PF = 41
+O_P = 44  # covariance (10 x 10, row-major)
+O_A = O_P + N_ERR * N_ERR  # scratch: Phi P (10 x 10), then P H^T (10 x 3) and the gain (10 x 3)
+O_E = O_A + N_ERR * N_ERR  # scratch: the transition's blocks E_tb, E_vt, E_vb (3 x 3 each)
+O_H = O_E + 27  # scratch: H's dtheta block (3 x 3) and its dL column (3)
+O_RB = O_H + 12  # ring buffer: RB_N entries of (t, Cn, Ce, Cd)
+RB_N = 48
+OBS_SIZE = O_RB + 4 * RB_N
+O_COV_STEP_S = 0.02
+"""Covariance propagation step (s): short against the attitude dynamics, long against the IMU period."""
+O_START_TILT_SIGMA_RAD = math.radians(5.0)
+"""Roll and pitch uncertainty at the start (1 sigma): the gated filter's aided tilt is within a few degrees."""
+O_START_YAW_SIGMA_RAD = math.radians(20.0)
+"""Heading uncertainty at the start: a TRIAD alignment from two velocity windows, before any filtering."""
+O_START_VEL_SIGMA_M_S = 1.0
+"""Velocity uncertainty at the start: the fix is up to ``gnss_max_latency_s`` old (a few m/s^2 times that)."""
+O_CORRELATION_S = 1.0
+"""Correlation time (s) given to the scale-factor and misalignment errors when they are treated as noise."""
+
+
+def obs_active(s, b: int) -> bool:
+    return s[b + O_ACTIVE] > 0.5
+
+
+def obs_stop(s, b: int) -> None:
+    s[b + O_ACTIVE] = 0.0
+
+
+def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float, bx: float, by: float,
+              bz: float, vn: float, ve: float, vd: float, tilt_sigma_rad: float) -> None:
+    """Start from the given attitude (the gated filter's) and bias and the fix's velocity, roll and pitch
+    known to ``tilt_sigma_rad``; the latency estimate is kept from an earlier run (its prior on the first)."""
+    if s[b + O_L] <= 0.0 or not math.isfinite(s[b + O_L]):
+        s[b + O_L] = 0.5 * c.gnss_max_latency_s
+    s[b + O_ACTIVE] = 1.0
+    s[b + O_QW] = qw
+    s[b + O_QW + 1] = qx
+    s[b + O_QW + 2] = qy
+    s[b + O_QW + 3] = qz
+    s[b + O_VN] = vn
+    s[b + O_VN + 1] = ve
+    s[b + O_VN + 2] = vd
+    s[b + O_BX] = bx
+    s[b + O_BX + 1] = by
+    s[b + O_BX + 2] = bz
+    for i in range(O_CN, O_P):
+        s[b + i] = 0.0
+    s[b + O_LAST_OK_T] = t
+    s[b + O_T] = t
+    s[b + O_RB_T] = -math.inf
+    for i in range(N_ERR * N_ERR):
+        s[b + O_P + i] = 0.0
+    d = b + O_P
+    for i in range(3):
+        s[d + i * (N_ERR + 1)] = tilt_sigma_rad * tilt_sigma_rad
+        s[d + (3 + i) * (N_ERR + 1)] = O_START_VEL_SIGMA_M_S * O_START_VEL_SIGMA_M_S
+        s[d + (6 + i) * (N_ERR + 1)] = (c.bias_limit_rad_s / 3.0) ** 2  # the limit as three sigma
+    s[d + 2 * (N_ERR + 1)] = O_START_YAW_SIGMA_RAD * O_START_YAW_SIGMA_RAD
+    s[d + 9 * (N_ERR + 1)] = (0.5 * c.gnss_max_latency_s) ** 2
+
+
+def obs_gap(s, b: int, c, gap: float) -> None:
+    """A gap not integrated (the attitude held across it): the velocity and attitude moved unseen, so the
+    velocity restarts at the next fix (its variance opened) and the attitude variance grows by the gap's
+    possible drift; the ring buffer is emptied."""
+    g = c.gravity_m_s2
+    k = c.imu_scale_error
+    for i in range(3):
+        s[b + O_P + i * (N_ERR + 1)] += (k * gap) ** 2 + O_START_TILT_SIGMA_RAD ** 2
+        s[b + O_P + (3 + i) * (N_ERR + 1)] += (g * gap) ** 2
+    s[b + O_RB_COUNT] = 0.0
+    s[b + O_RB_T] = -math.inf
+
+
+def _rotation(qw: float, qx: float, qy: float, qz: float):
+    """The rotation matrix of a unit quaternion, row-major."""
+    return (1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy - qw * qz), 2.0 * (qx * qz + qw * qy),
+            2.0 * (qx * qy + qw * qz), 1.0 - 2.0 * (qx * qx + qz * qz), 2.0 * (qy * qz - qw * qx),
+            2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy))
+
+
+def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float,
+                  az: float) -> None:
+    """One IMU sample: attitude by the gyro, velocity by the rotated specific force plus gravity; the
+    covariance every ``O_COV_STEP_S``; the ring buffer every ``_rb_spacing``."""
+    wx = gx - s[b + O_BX]
+    wy = gy - s[b + O_BX + 1]
+    wz = gz - s[b + O_BX + 2]
+    dw, dx, dy, dz = rotation_vector_to_quat(wx * dt, wy * dt, wz * dt)
+    qw, qx, qy, qz = renormalize(*multiply(s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2], s[b + O_QW + 3],
+                                           dw, dx, dy, dz))
+    s[b + O_QW] = qw
+    s[b + O_QW + 1] = qx
+    s[b + O_QW + 2] = qy
+    s[b + O_QW + 3] = qz
+    fn, fe, fd = rotate_body_to_earth(qw, qx, qy, qz, ax, ay, az)
+    dvn = fn * dt
+    dve = fe * dt
+    dvd = (fd + c.gravity_m_s2) * dt
+    s[b + O_VN] += dvn
+    s[b + O_VN + 1] += dve
+    s[b + O_VN + 2] += dvd
+    s[b + O_CN] += dvn
+    s[b + O_CN + 1] += dve
+    s[b + O_CN + 2] += dvd
+    r = _rotation(qw, qx, qy, qz)
+    s[b + O_IT] += dt
+    for i in range(9):
+        s[b + O_IR + i] += r[i] * dt
+    s[b + O_IF] += fn * dt
+    s[b + O_IF + 1] += fe * dt
+    s[b + O_IF + 2] += fd * dt
+    s[b + O_W2] += (wx * wx + wy * wy + wz * wz) * dt
+    s[b + O_F2] += (ax * ax + ay * ay + az * az) * dt
+    _step_error(s, b, dt, wx, wy, wz, ax, ay, az)
+    s[b + O_T] = t
+    if s[b + O_IT] >= O_COV_STEP_S:
+        _propagate_covariance(s, b, c)
+    if t - s[b + O_RB_T] >= _rb_spacing(c):
+        _rb_push(s, b, t)
+
+
+def _step_error(s, b: int, dt: float, wx: float, wy: float, wz: float, ax: float, ay: float, az: float) -> None:
+    """A step is integrated with the rate and specific force of the sample that ends it; how they went in
+    between is not known, so the step adds up to half their change times the step to the attitude and
+    velocity errors (taken as one sigma). Negligible at the IMU rate; across a gap (a bus stall) it is what
+    opens the covariance, so the next fixes correct what the gap cost instead of being read as tilt."""
+    dwx = wx - s[b + O_PW]
+    dwy = wy - s[b + O_PW + 1]
+    dwz = wz - s[b + O_PW + 2]
+    dfx = ax - s[b + O_PF]
+    dfy = ay - s[b + O_PF + 1]
+    dfz = az - s[b + O_PF + 2]
+    q_t = 0.25 * dt * dt * (dwx * dwx + dwy * dwy + dwz * dwz)
+    q_v = 0.25 * dt * dt * (dfx * dfx + dfy * dfy + dfz * dfz)
+    for i in range(3):
+        s[b + O_P + i * (N_ERR + 1)] += q_t
+        s[b + O_P + (3 + i) * (N_ERR + 1)] += q_v
+    s[b + O_PW] = wx
+    s[b + O_PW + 1] = wy
+    s[b + O_PW + 2] = wz
+    s[b + O_PF] = ax
+    s[b + O_PF + 1] = ay
+    s[b + O_PF + 2] = az
+
+
+def _rb_spacing(c) -> float:
+    """Ring-buffer spacing (s): the buffer spans 1.5 x ``gnss_max_latency_s`` plus the acceleration's window."""
+    return (1.5 * c.gnss_max_latency_s + 0.1) / (RB_N - 2)
+
+
+def _rb_push(s, b: int, t: float) -> None:
+    head = int(s[b + O_RB_HEAD] + 1.0) % RB_N
+    k = b + O_RB + 4 * head
+    s[k] = t
+    s[k + 1] = s[b + O_CN]
+    s[k + 2] = s[b + O_CN + 1]
+    s[k + 3] = s[b + O_CN + 2]
+    s[b + O_RB_HEAD] = float(head)
+    s[b + O_RB_COUNT] = min(s[b + O_RB_COUNT] + 1.0, float(RB_N))
+    s[b + O_RB_T] = t
+
+
+def _cumulative_at(s, b: int, t_now: float, td: float):
+    """The velocity-increment integral ``C`` at time ``td`` (linear between buffer entries; the current value
+    stands for ``t_now``; clipped to the oldest entry held)."""
+    t1 = t_now
+    c1n = s[b + O_CN]
+    c1e = s[b + O_CN + 1]
+    c1d = s[b + O_CN + 2]
+    head = int(s[b + O_RB_HEAD])
+    for j in range(int(s[b + O_RB_COUNT])):
+        k = b + O_RB + 4 * ((head - j) % RB_N)
+        t0 = s[k]
+        if t0 <= td:
+            f = (td - t0) / (t1 - t0) if t1 > t0 else 0.0
+            return (s[k + 1] + f * (c1n - s[k + 1]), s[k + 2] + f * (c1e - s[k + 2]),
+                    s[k + 3] + f * (c1d - s[k + 3]))
+        t1 = t0
+        c1n = s[k + 1]
+        c1e = s[k + 2]
+        c1d = s[k + 3]
+    return c1n, c1e, c1d
+
+
+def _propagate_covariance(s, b: int, c) -> None:
+    """``P <- Phi P Phi^T + Q`` over the accumulated step, ``Phi = I + E`` with the blocks
+    ``E_tb = -int R``, ``E_vt = -[int R f x]``, ``E_vb = [int R f x] int R / 2``; then the accumulators restart."""
+    it = s[b + O_IT]
+    if it <= 0.0:
+        return
+    fn = s[b + O_IF]
+    fe = s[b + O_IF + 1]
+    fd = s[b + O_IF + 2]
+    sk = (0.0, -fd, fe, fd, 0.0, -fn, -fe, fn, 0.0)  # [int R f x]
+    e = b + O_E
+    for i in range(3):
+        for k in range(3):
+            s[e + 3 * i + k] = -s[b + O_IR + 3 * i + k]
+            s[e + 9 + 3 * i + k] = -sk[3 * i + k]
+            acc = 0.0
+            for m in range(3):
+                acc += sk[3 * i + m] * s[b + O_IR + 3 * m + k]
+            s[e + 18 + 3 * i + k] = 0.5 * acc
+    _phi_p_phi(s, b)
+    k2 = c.imu_scale_error * c.imu_scale_error * O_CORRELATION_S
+    q_t = c.observer_gyro_noise_rad_sqrt_s ** 2 * it + k2 * s[b + O_W2]
+    q_v = c.observer_accel_noise_m_s_sqrt_s ** 2 * it + k2 * s[b + O_F2]
+    q_b = c.gyro_bias_walk_rad_s_sqrt_s ** 2 * it
+    for i in range(3):
+        s[b + O_P + i * (N_ERR + 1)] += q_t
+        s[b + O_P + (3 + i) * (N_ERR + 1)] += q_v
+        s[b + O_P + (6 + i) * (N_ERR + 1)] += q_b
+    for i in range(O_IT, O_F2 + 1):
+        s[b + i] = 0.0
+
+
+def _phi_p_phi(s, b: int) -> None:
+    """``P <- (I + E) P (I + E)^T`` with E's three 3 x 3 blocks (rows dtheta and dv), in place."""
+    p = b + O_P
+    a = b + O_A
+    e = b + O_E
+    n = N_ERR
+    for i in range(n * n):
+        s[a + i] = s[p + i]
+    for j in range(n):  # A = (I + E) P: rows 0-2 and 3-5 change
+        for i in range(3):
+            acc_t = 0.0
+            acc_v = 0.0
+            for k in range(3):
+                acc_t += s[e + 3 * i + k] * s[p + (6 + k) * n + j]
+                acc_v += s[e + 9 + 3 * i + k] * s[p + k * n + j] + s[e + 18 + 3 * i + k] * s[p + (6 + k) * n + j]
+            s[a + i * n + j] += acc_t
+            s[a + (3 + i) * n + j] += acc_v
+    for i in range(n):  # P = A (I + E)^T: columns 0-2 and 3-5 change
+        for j in range(n):
+            s[p + i * n + j] = s[a + i * n + j]
+        for j in range(3):
+            acc_t = 0.0
+            acc_v = 0.0
+            for k in range(3):
+                acc_t += s[a + i * n + 6 + k] * s[e + 3 * j + k]
+                acc_v += s[a + i * n + k] * s[e + 9 + 3 * j + k] + s[a + i * n + 6 + k] * s[e + 18 + 3 * j + k]
+            s[p + i * n + j] += acc_t
+            s[p + i * n + 3 + j] += acc_v
+    for i in range(n):  # keep it symmetric
+        for j in range(i + 1, n):
+            m = 0.5 * (s[p + i * n + j] + s[p + j * n + i])
+            s[p + i * n + j] = m
+            s[p + j * n + i] = m
+
+
+def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float) -> bool:
+    """Fuse one GNSS velocity fix (m/s NED, arrived at ``t``). Returns False when it was rejected by the
+    innovation gate; stops the observer (its one recovery rule) when nothing was accepted for
+    ``aiding_timeout_s``."""
+    _propagate_covariance(s, b, c)
+    g = c.gravity_m_s2
+    lat = s[b + O_L]
+    td = t - lat
+    cn, ce, cd = _cumulative_at(s, b, t, td)
+    dcn = s[b + O_CN] - cn
+    dce = s[b + O_CN + 1] - ce
+    dcd = s[b + O_CN + 2] - cd
+    yn = zn - (s[b + O_VN] - dcn)
+    ye = ze - (s[b + O_VN + 1] - dce)
+    yd = zd - (s[b + O_VN + 2] - dcd)
+    _measurement_rows(s, b, c, t, td, dcn, dce, dcd - g * lat)
+    sig_h = c.gnss_vel_sigma_m_s
+    s_mat = _innovation_covariance(s, b, sig_h * sig_h, 4.0 * sig_h * sig_h)
+    inv = _inverse3(s_mat)
+    if inv[9] <= 0.0:
+        return False
+    nis = (yn * (inv[0] * yn + inv[1] * ye + inv[2] * yd) + ye * (inv[3] * yn + inv[4] * ye + inv[5] * yd)
+           + yd * (inv[6] * yn + inv[7] * ye + inv[8] * yd))
+    s[b + O_NIS] = nis
+    if nis > c.gnss_innovation_gate * c.gnss_innovation_gate:
+        s[b + O_N_REJ] += 1.0
+        if t - s[b + O_LAST_OK_T] > c.aiding_timeout_s:
+            obs_stop(s, b)
+        return False
+    _apply_gain(s, b, c, inv, yn, ye, yd)
+    s[b + O_LAST_OK_T] = t
+    s[b + O_N_FIX] += 1.0
+    return True
+
+
+def _measurement_rows(s, b: int, c, t: float, td: float, fn: float, fe: float, fd: float) -> None:
+    """H's non-trivial parts into scratch: the dtheta block ``[dV_f x]`` (dV_f = (fn, fe, fd), the specific
+    force integrated since ``td``) and the dL column ``-a(td)``, the acceleration around ``td`` from the
+    buffer's increments over +-half the acceleration window."""
+    h = b + O_H
+    sk = (0.0, -fd, fe, fd, 0.0, -fn, -fe, fn, 0.0)
+    for i in range(9):
+        s[h + i] = sk[i]
+    half = 0.05
+    t_hi = min(td + half, t)
+    t_lo = td - half
+    an, ae, ad = _cumulative_at(s, b, t, t_hi)
+    bn, be, bd = _cumulative_at(s, b, t, t_lo)
+    span = t_hi - t_lo
+    s[h + 9] = -(an - bn) / span
+    s[h + 10] = -(ae - be) / span
+    s[h + 11] = -(ad - bd) / span
+
+
+def _h_row(s, b: int, r: int, j: int) -> float:
+    """Element (r, j) of the 3 x 10 measurement matrix."""
+    if j < 3:
+        return s[b + O_H + 3 * r + j]
+    if j == 3 + r:
+        return 1.0
+    if j == 9:
+        return s[b + O_H + 9 + r]
+    return 0.0
+
+
+def _innovation_covariance(s, b: int, r_h: float, r_v: float):
+    """``S = H P H^T + R``; ``P H^T`` is left in scratch (10 x 3 at O_A)."""
+    p = b + O_P
+    a = b + O_A
+    n = N_ERR
+    for i in range(n):
+        for r in range(3):
+            acc = 0.0
+            for j in range(n):
+                h = _h_row(s, b, r, j)
+                if h != 0.0:
+                    acc += s[p + i * n + j] * h
+            s[a + 3 * i + r] = acc
+    s00 = s01 = s02 = s11 = s12 = s22 = 0.0
+    for j in range(n):
+        h0 = _h_row(s, b, 0, j)
+        h1 = _h_row(s, b, 1, j)
+        h2 = _h_row(s, b, 2, j)
+        p0 = s[a + 3 * j]
+        p1 = s[a + 3 * j + 1]
+        p2 = s[a + 3 * j + 2]
+        s00 += h0 * p0
+        s01 += h0 * p1
+        s02 += h0 * p2
+        s11 += h1 * p1
+        s12 += h1 * p2
+        s22 += h2 * p2
+    return (s00 + r_h, s01, s02, s01, s11 + r_h, s12, s02, s12, s22 + r_v)
+
+
+def _inverse3(m):
+    """The inverse of a symmetric 3 x 3 matrix (row-major) and its determinant as a tenth element (<= 0:
+    singular)."""
+    a, b_, c_, _, e, f, _, _, i = m
+    c00 = e * i - f * f
+    c01 = c_ * f - b_ * i
+    c02 = b_ * f - c_ * e
+    det = a * c00 + b_ * c01 + c_ * c02
+    if not det > 0.0:
+        return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    c11 = a * i - c_ * c_
+    c12 = b_ * c_ - a * f
+    c22 = a * e - b_ * b_
+    k = 1.0 / det
+    return (c00 * k, c01 * k, c02 * k, c01 * k, c11 * k, c12 * k, c02 * k, c12 * k, c22 * k, det)
+
+
+def _gain_times(s, kk: int, i: int, yn: float, ye: float, yd: float) -> float:
+    """Row ``i`` of the gain (at ``kk``) times the innovation."""
+    return s[kk + 3 * i] * yn + s[kk + 3 * i + 1] * ye + s[kk + 3 * i + 2] * yd
+
+
+def _o_clip(x: float, lo: float, hi: float) -> float:
+    return lo if x < lo else (hi if x > hi else x)
+
+
+def _apply_gain(s, b: int, c, inv, yn: float, ye: float, yd: float) -> None:
+    """``K = P H^T S^-1``, ``x += K y``, ``P <- P - K (P H^T)^T``; the error state folded into the nominal one."""
+    p = b + O_P
+    a = b + O_A
+    n = N_ERR
+    # the gain's rows, kept in scratch beside P H^T
+    kk = a + 3 * n
+    for i in range(n):
+        p0 = s[a + 3 * i]
+        p1 = s[a + 3 * i + 1]
+        p2 = s[a + 3 * i + 2]
+        s[kk + 3 * i] = p0 * inv[0] + p1 * inv[3] + p2 * inv[6]
+        s[kk + 3 * i + 1] = p0 * inv[1] + p1 * inv[4] + p2 * inv[7]
+        s[kk + 3 * i + 2] = p0 * inv[2] + p1 * inv[5] + p2 * inv[8]
+    for i in range(n):
+        for j in range(n):
+            s[p + i * n + j] -= (s[kk + 3 * i] * s[a + 3 * j] + s[kk + 3 * i + 1] * s[a + 3 * j + 1]
+                                 + s[kk + 3 * i + 2] * s[a + 3 * j + 2])
+    for i in range(n):
+        for j in range(i + 1, n):
+            m = 0.5 * (s[p + i * n + j] + s[p + j * n + i])
+            s[p + i * n + j] = m
+            s[p + j * n + i] = m
+    for i in range(3, n):
+        d = s[kk + 3 * i] * yn + s[kk + 3 * i + 1] * ye + s[kk + 3 * i + 2] * yd
+        if i < 6:
+            s[b + O_VN + i - 3] += d
+        elif i < 9:
+            s[b + O_BX + i - 6] = _o_clip(s[b + O_BX + i - 6] + d, -c.bias_limit_rad_s, c.bias_limit_rad_s)
+        else:
+            s[b + O_L] = _o_clip(s[b + O_L] + d, 0.0, 1.5 * c.gnss_max_latency_s)
+    dw, dx_, dy, dz = rotation_vector_to_quat(_gain_times(s, kk, 0, yn, ye, yd), _gain_times(s, kk, 1, yn, ye, yd),
+                                              _gain_times(s, kk, 2, yn, ye, yd))
+    qw, qx, qy, qz = renormalize(*multiply(dw, dx_, dy, dz, s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2],
+                                           s[b + O_QW + 3]))
+    s[b + O_QW] = qw
+    s[b + O_QW + 1] = qx
+    s[b + O_QW + 2] = qy
+    s[b + O_QW + 3] = qz

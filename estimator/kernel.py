@@ -67,7 +67,6 @@ from .velocity_observer import (
     OBS_SIZE,
     obs_active,
     obs_fix,
-    obs_gap,
     obs_propagate,
     obs_start,
     obs_stop,
@@ -90,9 +89,15 @@ ST_TURN = Status.STEADY_TURN
 ST_OBSERVER = Status.VELOCITY_OBSERVER
 
 SQRT2 = math.sqrt(2.0)
-COURSE_MIN_SPEED_M_S = 15.0
-"""Ground speed above which a vehicle with airspeed may take its GNSS course as a first heading (a 5 m/s
-cross-wind then crabs it by at most 20 deg, the observer's start sigma)."""
+COURSE_WINDOW_S = 1.0
+"""The course alignment's window: long enough that the GNSS noise leaves about 2.5 deg of tilt at 1 g
+(sqrt(2) x 0.3 m/s over 1 s), short against a manoeuvre."""
+COURSE_MIN_SPEED_M_S = 5.0
+"""Ground speed above which a vehicle with airspeed takes its GNSS course as a first heading: the course's
+noise is then a few degrees (0.3 m/s over 5 m/s), far inside the observer's start sigma of 20 deg; ArduPilot's
+DCM takes the course of a forward-flying vehicle from about the same speed. On the ground roll there is no
+crab; in the air a cross-wind crab beyond 20 deg (a slow aircraft in a strong wind) makes the fixes
+inconsistent, and the observer's recovery rule restarts it."""
 HEADING_CONFIRM_RAD = math.radians(30.0)
 """A heading window confirms the alignment when its horizontal velocity change is three times
 ``heading_min_dv_m_s`` and points within this of the attitude's prediction: the range over which the velocity
@@ -156,6 +161,12 @@ S_HEAD_KNOWN = _slots("heading_known", 1, "1",
                       "1.0 once velocity aiding has aligned the heading; -1.0 lost (the recovery rule)")
 S_HEAD_CONF = _slots("heading_confirmed", 1, "count",
                       "heading windows since the alignment that confirmed it (the velocity observer's start condition)")
+S_CWX, S_CWY, S_CWZ = _slots("course_window", 3, "m/s",
+                             "course alignment: specific force integrated in I since its first fix")
+S_CW_T = _slots("course_window_t", 1, "s", "course alignment: the window's duration")
+S_CWN, S_CWE, S_CWD = _slots("course_window_v0", 3, "m/s", "course alignment: the window's first fix, NED")
+S_CW_FIX_T = _slots("course_window_fix_t", 1, "s", "course alignment: time of the window's last fix")
+S_CW_OPEN = _slots("course_window_open", 1, "bool", "course alignment: 1.0 while a window is open")
 S_HWX, S_HWY, S_HWZ = _slots("heading_window", 3, "m/s", "heading window: specific force integrated in I")
 S_HWN, S_HWE = _slots("heading_window_dv", 2, "m/s", "heading window: horizontal velocity change, NED")
 S_HW_T = _slots("heading_window_t", 1, "s", "heading window: duration")
@@ -270,7 +281,7 @@ def _reset(s, c, gx: float, gy: float, gz: float, ax: float, ay: float, az: floa
     _set3(s, S_RGX, gx, gy, gz)
     _set3(s, S_RAX, ax, ay, az)
     for i in (S_REST_T, S_PLIN, S_PGYR, S_CRX, S_CRY, S_NERR, S_RAWN, S_GATED, S_GATED_T, S_FORCE_T, S_ELAPSED,
-              S_HEAD_CONF, S_AS_N, S_AS_DOT, S_GV_N, S_JX, S_JY, S_JZ, S_J_T):
+              S_HEAD_CONF, S_CW_OPEN, S_CW_T, S_AS_N, S_AS_DOT, S_GV_N, S_JX, S_JY, S_JZ, S_J_T):
         s[i] = 0.0
     s[S_TAU] = c.startup_tau_s if not c.plain else c.tau_s
 
@@ -298,11 +309,15 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
     accel_ok = accel_norm > c.min_accel_norm_m_s2 and accel_norm > 0.0
     gap = t - s[S_T]
     if initialised and c.max_gap_s < gap <= c.hold_gap_s and accel_ok:
+        if obs_active(s, S_OBS):
+            # the velocity observer integrates the gap in one step (a constant rate is the best guess; the
+            # covariance opens by the step's integration error) while the gated filter holds, slaved to it
+            _hold_across_gap(s, c, t, gx, gy, gz, airspeed)
+            obs_propagate(s, S_OBS, c, t, gap, gx, gy, gz, ax, ay, az)
+            return _finish(s, _observer_output(s, ST_INITIALISED | ST_GAP_HELD))
         hold, ay, az = _gap_vertical(s, c, t, gap, gy, gz, ax, ay, az, airspeed)
         if hold:
             _hold_across_gap(s, c, t, gx, gy, gz, airspeed)
-            if obs_active(s, S_OBS):
-                obs_gap(s, S_OBS, c, gap)
             return _finish(s, ST_INITIALISED | ST_GAP_HELD)
     if not initialised or gap > c.max_gap_s or gap < -c.max_gap_s:
         # First sample, a gap (not held), or time jumped back (reboot).
@@ -1037,16 +1052,99 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     return status
 
 
-def _start_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> None:
-    """A wing-borne vehicle (it has airspeed) whose heading is not known yet points about where it flies: the
-    observer starts with the gated filter's tilt and the GNSS course as heading (within its start sigma, which
-    covers the crab of a 5 m/s cross-wind at ``COURSE_MIN_SPEED_M_S``), and a wider tilt sigma, since the gated
-    filter could not correct the tilt in a sustained acceleration without a heading."""
-    qw, qx, qy, qz = s[S_QW], s[S_QX], s[S_QY], s[S_QZ]
-    dpsi = math.atan2(ve, vn) - to_euler(qw, qx, qy, qz)[2]
-    qw, qx, qy, qz = renormalize(*multiply(math.cos(0.5 * dpsi), 0.0, 0.0, math.sin(0.5 * dpsi), qw, qx, qy, qz))
-    obs_start(s, S_OBS, c, t, qw, qx, qy, qz, s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd, 2.0 * O_START_TILT_SIGMA_RAD)
+def _course_window(s, c, t: float, dt: float, ax: float, ay: float, az: float, vn: float, ve: float, vd: float,
+                   fix: bool) -> None:
+    """The course alignment's window (a wing-borne vehicle, observer not running): the specific force is
+    integrated in I from one fix on; a fix at least ``COURSE_WINDOW_S`` later, faster than
+    ``COURSE_MIN_SPEED_M_S``, closes it and :func:`_align_on_course` starts the observer; otherwise (or when the
+    fixes stop for ``aiding_timeout_s``) a new window opens at the fix."""
+    if s[S_CW_OPEN] > 0.5:
+        jx, jy, jz = rotate_body_to_earth(s[S_IW], s[S_IX], s[S_IY], s[S_IZ], ax, ay, az)
+        s[S_CWX] += jx * dt
+        s[S_CWY] += jy * dt
+        s[S_CWZ] += jz * dt
+        s[S_CW_T] += dt
+    if not fix:
+        return
+    fresh = s[S_CW_OPEN] > 0.5 and t - s[S_CW_FIX_T] <= c.aiding_timeout_s
+    if (fresh and s[S_CW_T] >= COURSE_WINDOW_S and vn * vn + ve * ve > COURSE_MIN_SPEED_M_S * COURSE_MIN_SPEED_M_S
+            and _align_on_course(s, c, t, vn, ve, vd)):
+        s[S_CW_OPEN] = 0.0
+        return
+    if not fresh or s[S_CW_T] >= COURSE_WINDOW_S:
+        _set3(s, S_CWX, 0.0, 0.0, 0.0)
+        _set3(s, S_CWN, vn, ve, vd)
+        s[S_CW_T] = 0.0
+        s[S_CW_OPEN] = 1.0
+    s[S_CW_FIX_T] = t
+
+
+def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
+    """Align ``q_A`` from the closed course window and start the observer. Over the window ``q_A`` takes the
+    specific force integrated in I onto ``dv - g T`` (eq. 9): that fixes the attitude up to a turn about that
+    vector, and the turn is chosen so that the body x axis points along the GNSS course (a wing-borne vehicle
+    flies where it points, see ``COURSE_MIN_SPEED_M_S``). Tilt and heading come from the data, not from the
+    gated filter (which in a turn started from the apparent vertical). False when the body x axis lies along
+    ``dv - g T`` (the heading does not fix the turn) or when no turn gives the course."""
+    g = c.gravity_m_s2
+    en, ee, ed = vn - s[S_CWN], ve - s[S_CWE], vd - s[S_CWD] - g * s[S_CW_T]
+    e_norm = math.sqrt(en * en + ee * ee + ed * ed)
+    if e_norm < 1e-9:
+        return False
+    un, ue, ud = en / e_norm, ee / e_norm, ed / e_norm
+    aw, axq, ayq, azq = _onto(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_CWX], s[S_CWY], s[S_CWZ], un, ue, ud)
+    bw, bx, by, bz = multiply(aw, axq, ayq, azq, s[S_IW], s[S_IX], s[S_IY], s[S_IZ])
+    x0n, x0e, x0d = rotate_body_to_earth(bw, bx, by, bz, 1.0, 0.0, 0.0)
+    psi = math.atan2(ve, vn)
+    nn, ne = -math.sin(psi), math.cos(psi)  # horizontal, across the course
+    ux = un * x0n + ue * x0e + ud * x0d
+    kn, ke, _kd, _ = _unit_cross(un, ue, ud, x0n, x0e, x0d)  # u x x0
+    a_c = nn * x0n + ne * x0e - ux * (nn * un + ne * ue)
+    b_c = nn * kn + ne * ke
+    c_c = ux * (nn * un + ne * ue)
+    r_ab = math.sqrt(a_c * a_c + b_c * b_c)
+    if r_ab < 0.2 or abs(c_c) > r_ab:
+        return False
+    base = math.atan2(b_c, a_c)
+    spread = math.acos(-c_c / r_ab)
+    phi = 0.0
+    best = -1.0
+    for cand in (base + spread, base - spread):  # of the two, the one with the body x axis along the course
+        co = math.cos(cand)
+        si = math.sin(cand)
+        xn = x0n * co + kn * si + un * ux * (1.0 - co)
+        xe = x0e * co + ke * si + ue * ux * (1.0 - co)
+        along = xn * math.cos(psi) + xe * math.sin(psi)
+        if along > best:
+            best = along
+            phi = cand
+    h = 0.5 * phi
+    sh = math.sin(h)
+    qa = renormalize(*multiply(math.cos(h), un * sh, ue * sh, ud * sh, aw, axq, ayq, azq))
+    _set_q(s, S_AW, qa[0], qa[1], qa[2], qa[3])
+    qw, qx, qy, qz = renormalize(*multiply(qa[0], qa[1], qa[2], qa[3], s[S_IW], s[S_IX], s[S_IY], s[S_IZ]))
+    _set_q(s, S_QW, qw, qx, qy, qz)
+    gx, gy, gz = rotate_body_to_earth(qa[0], -qa[1], -qa[2], -qa[3], 0.0, 0.0, -g)
+    _prime_low_pass(s, gx, gy, gz)  # the gated filter restarts from this attitude, as after a TRIAD alignment
+    for i in (S_GATED, S_GATED_T, S_FORCE_T, S_CRX, S_CRY, S_NERR, S_PLIN):
+        s[i] = 0.0
+    obs_start(s, S_OBS, c, t, qw, qx, qy, qz, s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd, O_START_TILT_SIGMA_RAD,
+              0.5 * c.gnss_max_latency_s)
     s[S_HEAD_KNOWN] = 1.0
+    return True
+
+
+def _onto(aw: float, ax: float, ay: float, az: float, mx: float, my: float, mz: float, un: float, ue: float,
+          ud: float):
+    """``q_A`` turned by the smallest rotation that takes ``q_A m`` onto the unit vector ``u``."""
+    pn, pe, pd = rotate_body_to_earth(aw, ax, ay, az, mx, my, mz)
+    cn, ce, cd, sin_n = _unit_cross(pn, pe, pd, un, ue, ud)
+    cos_n = pn * un + pe * ue + pd * ud
+    if sin_n < 1e-12:
+        return aw, ax, ay, az
+    h = 0.5 * math.atan2(sin_n, cos_n)
+    sh = math.sin(h) / sin_n
+    return renormalize(*multiply(math.cos(h), cn * sh, ce * sh, cd * sh, aw, ax, ay, az))
 
 
 def _observer_step(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
@@ -1069,12 +1167,19 @@ def _observer_step(s, c, t: float, dt: float, gx: float, gy: float, gz: float, a
                 s[S_HEAD_CONF] = 0.0
         elif t - s[S_GV_T] > c.hold_gap_s:
             obs_stop(s, b)
+    elif s[S_AS_N] > 0.5 and c.heading_min_dv_m_s > 0.0:  # wing-borne: the course is the better first heading
+        _course_window(s, c, t, dt, ax, ay, az, vn, ve, vd, fix)
     elif fix and c.heading_min_dv_m_s > 0.0:
         if s[S_HEAD_KNOWN] > 0.5 and s[S_HEAD_CONF] > 0.5:
             obs_start(s, b, c, t, s[S_QW], s[S_QX], s[S_QY], s[S_QZ], s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd,
-                      O_START_TILT_SIGMA_RAD)
-        elif s[S_AS_N] > 0.5 and vn * vn + ve * ve > COURSE_MIN_SPEED_M_S * COURSE_MIN_SPEED_M_S:
-            _start_on_course(s, c, t, vn, ve, vd)
+                      O_START_TILT_SIGMA_RAD, 0.5 * c.gnss_max_latency_s)
+    return _observer_output(s, status)
+
+
+def _observer_output(s, status: int) -> int:
+    """While the observer runs, the output attitude and bias are its own and the gated filter's ``q_A`` is
+    slaved to it."""
+    b = S_OBS
     if not obs_active(s, b):
         return status
     qw, qx, qy, qz = s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2], s[b + O_QW + 3]

@@ -10,7 +10,8 @@ Error state (10): ``dtheta`` (rad, NED, the attitude error on the left: ``R_true
 ``dv`` (m/s, NED), ``db`` (rad/s, body FRD gyro bias), ``dL`` (s, GNSS latency). Continuous model:
 
 * ``dtheta' = -R db + w_g`` (gyro noise; its density grows with ``imu_scale_error * |omega|``),
-* ``dv' = -[(R f) x] dtheta + w_a`` (accelerometer noise; grows with ``imu_scale_error * |f|``),
+* ``dv' = -[(R f) x] dtheta + w_a`` (accelerometer noise; grows with ``imu_scale_error * (|f| - g)``: the
+  scale error on the 1 g at rest is a constant offset, which no velocity can tell from tilt, not a noise),
 * ``db' = w_b`` (bias random walk), ``dL' = 0``.
 
 The covariance is propagated every ``O_COV_STEP_S`` (not per sample: the transition over the step is built
@@ -69,11 +70,11 @@ RB_N = 48
 OBS_SIZE = O_RB + 4 * RB_N
 O_COV_STEP_S = 0.02
 """Covariance propagation step (s): short against the attitude dynamics, long against the IMU period."""
-O_START_TILT_SIGMA_RAD = math.radians(5.0)
+O_START_TILT_SIGMA_RAD = math.radians(2.0)
 """Roll and pitch uncertainty at the start (1 sigma): the gated filter's aided tilt is within a few degrees."""
 O_START_YAW_SIGMA_RAD = math.radians(20.0)
 """Heading uncertainty at the start: a TRIAD alignment from two velocity windows, before any filtering."""
-O_START_VEL_SIGMA_M_S = 1.0
+O_START_VEL_SIGMA_M_S = 0.3
 """Velocity uncertainty at the start: the fix is up to ``gnss_max_latency_s`` old (a few m/s^2 times that)."""
 O_CORRELATION_S = 1.0
 """Correlation time (s) given to the scale-factor and misalignment errors when they are treated as noise."""
@@ -88,11 +89,10 @@ def obs_stop(s, b: int) -> None:
 
 
 def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float, bx: float, by: float,
-              bz: float, vn: float, ve: float, vd: float, tilt_sigma_rad: float) -> None:
-    """Start from the given attitude (the gated filter's) and bias and the fix's velocity, roll and pitch
-    known to ``tilt_sigma_rad``; the latency estimate is kept from an earlier run (its prior on the first)."""
-    if s[b + O_L] <= 0.0 or not math.isfinite(s[b + O_L]):
-        s[b + O_L] = 0.5 * c.gnss_max_latency_s
+              bz: float, vn: float, ve: float, vd: float, tilt_sigma_rad: float, latency_s: float) -> None:
+    """Start from the given attitude and bias, the fix's velocity and a latency of ``latency_s`` (the prior:
+    half ``gnss_max_latency_s``, sigma the same), roll and pitch known to ``tilt_sigma_rad``."""
+    s[b + O_L] = latency_s
     s[b + O_ACTIVE] = 1.0
     s[b + O_QW] = qw
     s[b + O_QW + 1] = qx
@@ -118,19 +118,6 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
         s[d + (6 + i) * (N_ERR + 1)] = (c.bias_limit_rad_s / 3.0) ** 2  # the limit as three sigma
     s[d + 2 * (N_ERR + 1)] = O_START_YAW_SIGMA_RAD * O_START_YAW_SIGMA_RAD
     s[d + 9 * (N_ERR + 1)] = (0.5 * c.gnss_max_latency_s) ** 2
-
-
-def obs_gap(s, b: int, c, gap: float) -> None:
-    """A gap not integrated (the attitude held across it): the velocity and attitude moved unseen, so the
-    velocity restarts at the next fix (its variance opened) and the attitude variance grows by the gap's
-    possible drift; the ring buffer is emptied."""
-    g = c.gravity_m_s2
-    k = c.imu_scale_error
-    for i in range(3):
-        s[b + O_P + i * (N_ERR + 1)] += (k * gap) ** 2 + O_START_TILT_SIGMA_RAD ** 2
-        s[b + O_P + (3 + i) * (N_ERR + 1)] += (g * gap) ** 2
-    s[b + O_RB_COUNT] = 0.0
-    s[b + O_RB_T] = -math.inf
 
 
 def _rotation(qw: float, qx: float, qy: float, qz: float):
@@ -172,7 +159,8 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
     s[b + O_IF + 1] += fe * dt
     s[b + O_IF + 2] += fd * dt
     s[b + O_W2] += (wx * wx + wy * wy + wz * wz) * dt
-    s[b + O_F2] += (ax * ax + ay * ay + az * az) * dt
+    f_dyn = math.sqrt(ax * ax + ay * ay + az * az) - c.gravity_m_s2
+    s[b + O_F2] += f_dyn * f_dyn * dt
     _step_error(s, b, dt, wx, wy, wz, ax, ay, az)
     s[b + O_T] = t
     if s[b + O_IT] >= O_COV_STEP_S:

@@ -17,9 +17,11 @@ from gyrovert.sim.flight.scenarios import SCENARIOS
 # airspeed and GPS velocity) and the plain filter (plain=True), as merged from main at 9715e73..8b95b12.
 # gyrovert may only get better; a reference that gets worse means the bench changed. Exception, on purpose:
 # unaided turn60 went from 26.44 to 32.58 here when the steady-turn vertical came in (it halves the 15- and
-# 30-degree turns of the full-length suite and brings the full turn60 from 24.2 to 23.4).
+# 30-degree turns of the full-length suite and brings the full turn60 from 24.2 to 23.4). And aided turn15
+# went from 0.41/0.7 to 0.65/1.36 with the velocity observer: this bench's GNSS has no latency, the observer's
+# prior is 0.1 +- 0.1 s and takes the roll-out to learn it (the suite, 50-200 ms late, went from 1.75 to 0.48).
 MEASURED = {
-    "turn15": {"gyrovert": (12.13, 16.3), "gyrovert_aided": (0.41, 0.7), "plain": (11.47, 15.2), "vqf": (11.42, 15.5), "fusion": (11.47, 15.2), "accel_only": (12.01, 16.4)},  # noqa: E501
+    "turn15": {"gyrovert": (12.13, 16.3), "gyrovert_aided": (0.65, 1.36), "plain": (11.47, 15.2), "vqf": (11.42, 15.5), "fusion": (11.47, 15.2), "accel_only": (12.01, 16.4)},  # noqa: E501
     "turn30": {"gyrovert": (24.95, 31.4), "gyrovert_aided": (0.42, 0.9), "plain": (22.56, 29.7), "vqf": (22.95, 30.8), "fusion": (22.25, 29.7), "accel_only": (23.84, 32.4)},  # noqa: E501
     "turn60": {"gyrovert": (32.58, 47.0), "gyrovert_aided": (0.66, 1.1), "plain": (42.19, 55.2), "vqf": (45.22, 57.9), "fusion": (36.91, 54.8), "accel_only": (47.63, 64.5)},  # noqa: E501
     "pullup": {"gyrovert": (3.88, 6.0), "gyrovert_aided": (0.56, 0.9), "plain": (29.97, 67.5), "vqf": (37.35, 99.1), "fusion": (29.45, 58.7), "accel_only": (33.47, 72.0)},  # noqa: E501

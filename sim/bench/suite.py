@@ -39,7 +39,8 @@ from gyrovert.sim.flight.suite_flight import fly_manoeuvre, load_factor_range
 from gyrovert.sim.sensors.imu_model import preset
 from gyrovert.sim.sensors.suite_sensors import SensorSpec, make_streams
 
-__all__ = ["RunSpec", "run_list", "draw_spec", "run_one", "compare", "Margins", "ESTIMATORS", "TARGET_RMSE_DEG",
+__all__ = ["RunSpec", "run_list", "draw_spec", "fly_and_measure",
+           "run_one", "compare", "Margins", "ESTIMATORS", "TARGET_RMSE_DEG",
            "TARGET_MAX_DEG", "summarise"]
 
 ESTIMATORS = ("gyrovert_aided", "gyrovert", "vqf", "fusion")
@@ -152,6 +153,14 @@ def parse_sensor_overrides(items: list[str]) -> dict:
     return out
 
 
+def fly_and_measure(spec: RunSpec, imu_name: str, overrides: dict, sensors: SensorSpec):
+    """Fly the run's manoeuvre and make its sensor streams: ``(flight, streams)``."""
+    flight = fly_manoeuvre(AIRFRAMES[spec.airframe], spec.manoeuvre, spec.duration_s, spec.rate_hz)
+    streams = make_streams(flight.t_s, flight.gyro_rad_s, flight.specific_force_m_s2, flight.vel_ned_m_s,
+                           flight.airspeed_m_s, preset(imu_name, **overrides), sensors, spec.seed)
+    return flight, streams
+
+
 def run_one(spec: RunSpec, sensor_overrides: dict | None = None) -> dict:
     """Fly, measure, estimate, score one run; a failure is recorded in the result (``error``), never raised.
 
@@ -168,9 +177,7 @@ def run_one(spec: RunSpec, sensor_overrides: dict | None = None) -> dict:
                  "imu": imu_name, "imu_overrides": overrides, "sensors": sensors.as_dict(), "scores": {},
                  "unavailable": {}, "error": None}
     try:
-        flight = fly_manoeuvre(airframe, spec.manoeuvre, spec.duration_s, spec.rate_hz)
-        streams = make_streams(flight.t_s, flight.gyro_rad_s, flight.specific_force_m_s2, flight.vel_ned_m_s,
-                               flight.airspeed_m_s, preset(imu_name, **overrides), sensors, spec.seed)
+        flight, streams = fly_and_measure(spec, imu_name, overrides, sensors)
     except Exception as exc:  # a flight that cannot be flown is a result of the suite, not a crash of it
         out["error"] = f"{type(exc).__name__}: {exc}"
         out["wall_s"] = time.perf_counter() - t_start

@@ -92,6 +92,9 @@ SQRT2 = math.sqrt(2.0)
 COURSE_WINDOW_S = 1.0
 """The course alignment's window: long enough that the GNSS noise leaves about 2.5 deg of tilt at 1 g
 (sqrt(2) x 0.3 m/s over 1 s), short against a manoeuvre."""
+COURSE_TILT_SIGMA_RAD = math.radians(5.0)
+"""Tilt sigma of the course alignment: the fixes' noise (2.5 deg at 1 g, ``COURSE_WINDOW_S``) plus what an
+unknown latency does to a window in a 2-g turn (about as much again)."""
 COURSE_MIN_SPEED_M_S = 5.0
 """Ground speed above which a vehicle with airspeed takes its GNSS course as a first heading: the course's
 noise is then a few degrees (0.3 m/s over 5 m/s), far inside the observer's start sigma of 20 deg; ArduPilot's
@@ -1082,39 +1085,45 @@ def _course_window(s, c, t: float, dt: float, ax: float, ay: float, az: float, v
 def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     """Align ``q_A`` from the closed course window and start the observer. Over the window ``q_A`` takes the
     specific force integrated in I onto ``dv - g T`` (eq. 9): that fixes the attitude up to a turn about that
-    vector, and the turn is chosen so that the body x axis points along the GNSS course (a wing-borne vehicle
-    flies where it points, see ``COURSE_MIN_SPEED_M_S``). Tilt and heading come from the data, not from the
-    gated filter (which in a turn started from the apparent vertical). False when the body x axis lies along
-    ``dv - g T`` (the heading does not fix the turn) or when no turn gives the course."""
+    vector, and the turn is chosen so that the vehicle flies without sideslip: the velocity lies in the body
+    x-z plane, nose forward (a wing-borne vehicle in coordinated flight, whatever its angle of attack; see
+    ``COURSE_MIN_SPEED_M_S`` for the wind). Tilt and heading come from the data, not from the gated filter
+    (which in a turn started from the apparent vertical). False when no turn gives zero sideslip."""
     g = c.gravity_m_s2
     en, ee, ed = vn - s[S_CWN], ve - s[S_CWE], vd - s[S_CWD] - g * s[S_CW_T]
     e_norm = math.sqrt(en * en + ee * ee + ed * ed)
-    if e_norm < 1e-9:
+    speed = math.sqrt(vn * vn + ve * ve + vd * vd)
+    if e_norm < 1e-9 or speed < 1e-9:
         return False
     un, ue, ud = en / e_norm, ee / e_norm, ed / e_norm
+    # the velocity; the offline backward pass runs with airspeed and velocity negated, the nose against it
+    sign = 1.0 if s[S_AS] >= 0.0 else -1.0
+    wn, we, wd = sign * vn / speed, sign * ve / speed, sign * vd / speed
     aw, axq, ayq, azq = _onto(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_CWX], s[S_CWY], s[S_CWZ], un, ue, ud)
     bw, bx, by, bz = multiply(aw, axq, ayq, azq, s[S_IW], s[S_IX], s[S_IY], s[S_IZ])
+    y0n, y0e, y0d = rotate_body_to_earth(bw, bx, by, bz, 0.0, 1.0, 0.0)
     x0n, x0e, x0d = rotate_body_to_earth(bw, bx, by, bz, 1.0, 0.0, 0.0)
-    psi = math.atan2(ve, vn)
-    nn, ne = -math.sin(psi), math.cos(psi)  # horizontal, across the course
-    ux = un * x0n + ue * x0e + ud * x0d
-    kn, ke, _kd, _ = _unit_cross(un, ue, ud, x0n, x0e, x0d)  # u x x0
-    a_c = nn * x0n + ne * x0e - ux * (nn * un + ne * ue)
-    b_c = nn * kn + ne * ke
-    c_c = ux * (nn * un + ne * ue)
+    uw = un * wn + ue * we + ud * wd
+    uy = un * y0n + ue * y0e + ud * y0d
+    kn, ke, kd, _ = _unit_cross(un, ue, ud, y0n, y0e, y0d)  # u x y0
+    # w . y(phi) = a cos(phi) + b sin(phi) + c, y(phi) = Rot(u, phi) y0 (Rodrigues)
+    a_c = wn * y0n + we * y0e + wd * y0d - uy * uw
+    b_c = wn * kn + we * ke + wd * kd
+    c_c = uy * uw
     r_ab = math.sqrt(a_c * a_c + b_c * b_c)
     if r_ab < 0.2 or abs(c_c) > r_ab:
         return False
     base = math.atan2(b_c, a_c)
     spread = math.acos(-c_c / r_ab)
+    jn, je, jd, _ = _unit_cross(un, ue, ud, x0n, x0e, x0d)  # u x x0
+    ux = un * x0n + ue * x0e + ud * x0d
     phi = 0.0
-    best = -1.0
-    for cand in (base + spread, base - spread):  # of the two, the one with the body x axis along the course
+    best = -2.0
+    for cand in (base + spread, base - spread):  # of the two, the one with the nose forward
         co = math.cos(cand)
         si = math.sin(cand)
-        xn = x0n * co + kn * si + un * ux * (1.0 - co)
-        xe = x0e * co + ke * si + ue * ux * (1.0 - co)
-        along = xn * math.cos(psi) + xe * math.sin(psi)
+        along = (wn * (x0n * co + jn * si + un * ux * (1.0 - co)) + we * (x0e * co + je * si + ue * ux * (1.0 - co))
+                 + wd * (x0d * co + jd * si + ud * ux * (1.0 - co)))
         if along > best:
             best = along
             phi = cand
@@ -1128,8 +1137,9 @@ def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     _prime_low_pass(s, gx, gy, gz)  # the gated filter restarts from this attitude, as after a TRIAD alignment
     for i in (S_GATED, S_GATED_T, S_FORCE_T, S_CRX, S_CRY, S_NERR, S_PLIN):
         s[i] = 0.0
-    obs_start(s, S_OBS, c, t, qw, qx, qy, qz, s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd, O_START_TILT_SIGMA_RAD,
-              0.5 * c.gnss_max_latency_s)
+    wt = s[S_CW_T]
+    obs_start(s, S_OBS, c, t, qw, qx, qy, qz, s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd, COURSE_TILT_SIGMA_RAD,
+              0.5 * c.gnss_max_latency_s, (vn - s[S_CWN]) / wt, (ve - s[S_CWE]) / wt, (vd - s[S_CWD]) / wt)
     s[S_HEAD_KNOWN] = 1.0
     return True
 
@@ -1172,7 +1182,7 @@ def _observer_step(s, c, t: float, dt: float, gx: float, gy: float, gz: float, a
     elif fix and c.heading_min_dv_m_s > 0.0:
         if s[S_HEAD_KNOWN] > 0.5 and s[S_HEAD_CONF] > 0.5:
             obs_start(s, b, c, t, s[S_QW], s[S_QX], s[S_QY], s[S_QZ], s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd,
-                      O_START_TILT_SIGMA_RAD, 0.5 * c.gnss_max_latency_s)
+                      O_START_TILT_SIGMA_RAD, 0.5 * c.gnss_max_latency_s, 0.0, 0.0, 0.0)
     return _observer_output(s, status)
 
 

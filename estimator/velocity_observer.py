@@ -74,8 +74,6 @@ O_START_TILT_SIGMA_RAD = math.radians(2.0)
 """Roll and pitch uncertainty at the start (1 sigma): the gated filter's aided tilt is within a few degrees."""
 O_START_YAW_SIGMA_RAD = math.radians(20.0)
 """Heading uncertainty at the start: a TRIAD alignment from two velocity windows, before any filtering."""
-O_START_VEL_SIGMA_M_S = 0.3
-"""Velocity uncertainty at the start: the fix is up to ``gnss_max_latency_s`` old (a few m/s^2 times that)."""
 O_CORRELATION_S = 1.0
 """Correlation time (s) given to the scale-factor and misalignment errors when they are treated as noise."""
 
@@ -89,18 +87,21 @@ def obs_stop(s, b: int) -> None:
 
 
 def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float, bx: float, by: float,
-              bz: float, vn: float, ve: float, vd: float, tilt_sigma_rad: float, latency_s: float) -> None:
-    """Start from the given attitude and bias, the fix's velocity and a latency of ``latency_s`` (the prior:
-    half ``gnss_max_latency_s``, sigma the same), roll and pitch known to ``tilt_sigma_rad``."""
+              bz: float, vn: float, ve: float, vd: float, tilt_sigma_rad: float, latency_s: float, an: float,
+              ae: float, ad: float) -> None:
+    """Start from the given attitude and bias, a latency of ``latency_s`` (the prior: half
+    ``gnss_max_latency_s``, sigma the same) and the fix's velocity carried forward by that latency with the
+    acceleration ``a`` (NED, m/s^2; the fix measured ``latency_s`` ago), roll and pitch known to
+    ``tilt_sigma_rad``; the velocity's sigma is the fix's noise plus ``|a|`` times the latency's sigma."""
     s[b + O_L] = latency_s
     s[b + O_ACTIVE] = 1.0
     s[b + O_QW] = qw
     s[b + O_QW + 1] = qx
     s[b + O_QW + 2] = qy
     s[b + O_QW + 3] = qz
-    s[b + O_VN] = vn
-    s[b + O_VN + 1] = ve
-    s[b + O_VN + 2] = vd
+    s[b + O_VN] = vn + an * latency_s
+    s[b + O_VN + 1] = ve + ae * latency_s
+    s[b + O_VN + 2] = vd + ad * latency_s
     s[b + O_BX] = bx
     s[b + O_BX + 1] = by
     s[b + O_BX + 2] = bz
@@ -114,7 +115,8 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     d = b + O_P
     for i in range(3):
         s[d + i * (N_ERR + 1)] = tilt_sigma_rad * tilt_sigma_rad
-        s[d + (3 + i) * (N_ERR + 1)] = O_START_VEL_SIGMA_M_S * O_START_VEL_SIGMA_M_S
+        s[d + (3 + i) * (N_ERR + 1)] = (c.gnss_vel_sigma_m_s ** 2
+                                        + (an * an + ae * ae + ad * ad) * (0.5 * c.gnss_max_latency_s) ** 2)
         s[d + (6 + i) * (N_ERR + 1)] = (c.bias_limit_rad_s / 3.0) ** 2  # the limit as three sigma
     s[d + 2 * (N_ERR + 1)] = O_START_YAW_SIGMA_RAD * O_START_YAW_SIGMA_RAD
     s[d + 9 * (N_ERR + 1)] = (0.5 * c.gnss_max_latency_s) ** 2

@@ -116,6 +116,7 @@ class Bridge:
         self.autopilot: tuple[int, int] | None = None
         self.autopilot_addr: object = None
         self.autopilot_last_seen = -math.inf
+        self.autopilot_mav_type: int | None = None  # from its HEARTBEAT: a rotorcraft gives no airspeed aiding
         self.autopilot_lost = False
         self.unix_minus_boot_us: int | None = None
         # aiding measured since the last IMU sample: passed with the next sample, once (the estimator
@@ -256,7 +257,7 @@ class Bridge:
                     event(self.log, logging.INFO, "stream_denied_stepping_down", message=st.name,
                           next_rate_hz=st.asking_hz)
         elif kind == "VFR_HUD":
-            v = decode.decode_airspeed(msg)
+            v = decode.decode_airspeed(msg) if decode.airspeed_usable(self.autopilot_mav_type) else None
             if v is not None:
                 self.count["airspeed_received"] += 1
                 self._on_aiding(now, airspeed=v)
@@ -313,6 +314,7 @@ class Bridge:
         self.autopilot = src
         self.autopilot_addr = addr
         self.autopilot_last_seen = now
+        self.autopilot_mav_type = int(msg.type) if msg.get_type() == "HEARTBEAT" else None
         self.link.lock_peer(addr)
         self.mav.srcSystem = src[0]
         event(self.log, logging.INFO, "autopilot_found", sysid=src[0], compid=src[1],

@@ -149,6 +149,18 @@ def _mag(x: float, y: float, z: float, scale: float) -> tuple[float, float, floa
     return (x * scale, y * scale, z * scale)
 
 
+ROTORCRAFT_TYPES = frozenset({2, 3, 4, 13, 14, 15, 29, 35})
+"""MAV_TYPE quadrotor, coaxial, helicopter, hexa-, octo-, tricopter, dodeca- and decarotor: vehicles that do not
+fly where they point. Their ``VFR_HUD.airspeed`` is an estimate (ArduCopter: ground speed less the wind
+estimate), not a pitot reading along body x, so it is not airspeed aiding (the filter's ``omega x v`` along
+body x, and the velocity observer's course alignment, assume a wing-borne vehicle)."""
+
+
+def airspeed_usable(mav_type: int | None) -> bool:
+    """Whether a vehicle of this MAV_TYPE (None: not known) gives airspeed aiding."""
+    return mav_type is None or int(mav_type) not in ROTORCRAFT_TYPES
+
+
 def decode_airspeed(msg) -> float | None:
     """True airspeed in m/s from ``VFR_HUD`` (float m/s), None when not finite or negative."""
     v = float(msg.airspeed)

@@ -22,6 +22,7 @@ import numpy as np
 
 from gyrovert.estimator import STANDARD_GRAVITY_M_S2
 
+from ..live.decode import airspeed_usable
 from ..samples import ImuTable
 from .common import (
     LogFormatError,
@@ -248,13 +249,15 @@ def read_tlog(path: str | Path, imu: int = 0, data: bytes | None = None, boot: i
     if not f:
         raise LogFormatError(f"{path}: no intact MAVLink frame of a message gyrovert reads "
                              f"({', '.join(WANTED)}); not a telemetry log, or corrupt ({counts.summary()})")
-    autopilot_id = None
+    autopilot_id = mav_type = None
     if "HEARTBEAT" in f:
         hb = f["HEARTBEAT"]
         flying = hb[(hb["autopilot"] != 8)]  # 8 = MAV_AUTOPILOT_INVALID: a GCS's own heartbeat
         if len(flying):
             values, n = np.unique(flying["autopilot"], return_counts=True)
             autopilot_id = int(values[np.argmax(n)])
+            types, n = np.unique(flying["type"], return_counts=True)
+            mav_type = int(types[np.argmax(n)])
     ardupilot = autopilot_id == MAV_AUTOPILOT_ARDUPILOTMEGA
     texts = []
     if "STATUSTEXT" in f:
@@ -352,8 +355,11 @@ def read_tlog(path: str | Path, imu: int = 0, data: bytes | None = None, boot: i
         vel = place_aiding(t, g["time_boot_ms"].astype(float) * 1e-3, v)
     if "VFR_HUD" in f and len(f["VFR_HUD"]):
         t_boot = _boot_time_for_receive_time(frames, "VFR_HUD", keep)
-        if t_boot is not None:
+        if t_boot is not None and airspeed_usable(mav_type):
             airspeed = place_aiding(t, t_boot, f["VFR_HUD"]["airspeed"].astype(float))
+        elif t_boot is not None:
+            counts.notes.append(f"VFR_HUD airspeed not used: the vehicle is a rotorcraft (MAV_TYPE {mav_type}), "
+                                "whose airspeed is an estimate, not a reading along body x")
     vibration = None
     if "VIBRATION" in f and len(f["VIBRATION"]):
         v = f["VIBRATION"]

@@ -1,0 +1,107 @@
+"""The velocity observer (estimator/velocity_observer.py, theory sec. 6): its covariance algebra against numpy,
+the GNSS latency it estimates, the attitude it gives with late fixes, and the edge rule that keeps a
+rotorcraft's VFR_HUD airspeed out of it."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gyrovert.estimator import FilterParams, estimate, metrics
+from gyrovert.estimator import kernel as K
+from gyrovert.estimator import velocity_observer as V
+from gyrovert.estimator.complementary import coefficients, initial_state_vector
+from gyrovert.estimator.types import Status
+from gyrovert.sim.vfc.virtual_fc import synthetic_source
+from tests.support.paths import shared_data_file
+
+RATE_HZ = 200.0
+
+
+def _skew(v):
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def test_covariance_step_is_phi_p_phi_transposed_plus_noise():
+    rng = np.random.default_rng(3)
+    c = coefficients(FilterParams())
+    s = [0.0] * K.N_STATE
+    b = K.S_OBS
+    a = rng.normal(size=(10, 10))
+    p0 = a @ a.T
+    s[b + V.O_P:b + V.O_P + 100] = p0.ravel().tolist()
+    int_r = rng.normal(size=(3, 3)) * 0.02
+    int_f = rng.normal(size=3) * 0.2
+    s[b + V.O_IT] = 0.02
+    s[b + V.O_IR:b + V.O_IR + 9] = int_r.ravel().tolist()
+    s[b + V.O_IF:b + V.O_IF + 3] = int_f.tolist()
+    V._propagate_covariance(s, b, c)
+    phi = np.eye(10)
+    phi[0:3, 6:9] = -int_r
+    phi[3:6, 0:3] = -_skew(int_f)
+    phi[3:6, 6:9] = 0.5 * _skew(int_f) @ int_r
+    expected = phi @ p0 @ phi.T
+    q_t = c.observer_gyro_noise_rad_sqrt_s ** 2 * 0.02
+    q_v = c.observer_accel_noise_m_s_sqrt_s ** 2 * 0.02
+    q_b = c.gyro_bias_walk_rad_s_sqrt_s ** 2 * 0.02
+    expected += np.diag([q_t] * 3 + [q_v] * 3 + [q_b] * 3 + [0.0])
+    got = np.array(s[b + V.O_P:b + V.O_P + 100]).reshape(10, 10)
+    np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
+    assert s[b + V.O_IT] == 0.0  # the accumulators restart
+
+
+def _late_turns(latency_s: float, noise_m_s: float = 0.1):
+    """The synthetic S-turns with GNSS velocity at 10 Hz, each fix delivered ``latency_s`` after it was measured."""
+    src = synthetic_source("turns", seed=0, rate_hz=RATE_HZ)
+    n = len(src.t_s)
+    vel = np.full((n, 3), np.nan)
+    rng = np.random.default_rng(7)
+    lag = int(round(latency_s * RATE_HZ))
+    for i in range(0, n - lag, 20):
+        vel[i + lag] = src.vel_ned_m_s[i] + rng.normal(0.0, noise_m_s, 3)
+    return src, vel
+
+
+@pytest.mark.parametrize("latency_s", [0.05, 0.15])
+def test_latency_is_estimated_and_the_tilt_follows(latency_s):
+    src, vel = _late_turns(latency_s)
+    est = estimate(src.t_s, src.gyro_rad_s, src.accel_m_s2, FilterParams(), vel_ned_m_s=vel)
+    assert ((est.status & Status.VELOCITY_OBSERVER) > 0)[-1], "the observer should run at the end of the flight"
+    lat = est.final_state.memory[K.S_OBS + V.O_L - K.S_IW]
+    # measured 0.05 -> 0.06 and 0.15 -> 0.16 s (the 0.1 m/s noise of the fixes)
+    assert abs(lat - latency_s) < 0.03, f"latency estimated {lat:.3f} s, flown {latency_s} s"
+    err = np.degrees(metrics.inclination_error_rad(est.q, src.q_true))
+    late = src.t_s - src.t_s[0] > 20.0
+    # measured 0.23 and 0.24 deg RMSE over the last 20 s (the gated filter alone: 1.01 and 1.31)
+    assert math.sqrt(np.mean(err[late] ** 2)) < 0.4
+
+
+def test_observer_off_is_the_gated_filter_alone():
+    src, vel = _late_turns(0.1)
+    on = estimate(src.t_s, src.gyro_rad_s, src.accel_m_s2, FilterParams(), vel_ned_m_s=vel)
+    off = estimate(src.t_s, src.gyro_rad_s, src.accel_m_s2, FilterParams(velocity_observer=False), vel_ned_m_s=vel)
+    assert not ((off.status & Status.VELOCITY_OBSERVER) > 0).any()
+    assert ((on.status & Status.VELOCITY_OBSERVER) > 0).mean() > 0.5
+
+
+def test_streaming_equals_batch_with_the_observer_running():
+    src, vel = _late_turns(0.1)
+    p = FilterParams()
+    c = coefficients(p)
+    s = initial_state_vector(p)
+    batch = estimate(src.t_s, src.gyro_rad_s, src.accel_m_s2, p, vel_ned_m_s=vel, backend="python")
+    q = np.empty((len(src.t_s), 4))
+    for i in range(len(src.t_s)):
+        K.step(s, c, src.t_s[i], *src.gyro_rad_s[i], *src.accel_m_s2[i], math.nan, *vel[i])
+        q[i] = s[K.S_QW:K.S_QW + 4]
+    np.testing.assert_allclose(q, batch.q, atol=1e-12)
+
+
+def test_a_rotorcraft_tlog_gives_no_airspeed_aiding():
+    from gyrovert.mavlink_bridge.logs import read_log
+
+    log = read_log(shared_data_file("ardupilot_sitl/arducopter_sitl_moderate.tlog"))
+    assert log.imu.airspeed_m_s is None
+    assert any("rotorcraft" in n for n in log.counts.notes)
+    plane = read_log(shared_data_file("ardupilot_sitl/arduplane_sitl_turns_short.tlog"))
+    assert plane.imu.airspeed_m_s is not None

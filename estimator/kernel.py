@@ -1138,7 +1138,10 @@ def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     for i in (S_GATED, S_GATED_T, S_FORCE_T, S_CRX, S_CRY, S_NERR, S_PLIN):
         s[i] = 0.0
     wt = s[S_CW_T]
-    obs_start(s, S_OBS, c, t, qw, qx, qy, qz, s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd, COURSE_TILT_SIGMA_RAD,
+    # the window's direction is known to two fixes' noise (the vertical's, twice the horizontal, dominating) over
+    # its length: near weightlessness (a push-over) that is the larger term
+    tilt_sigma = max(COURSE_TILT_SIGMA_RAD, 2.0 * SQRT2 * c.gnss_vel_sigma_m_s / e_norm)
+    obs_start(s, S_OBS, c, t, qw, qx, qy, qz, s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd, min(tilt_sigma, 0.5),
               0.5 * c.gnss_max_latency_s, (vn - s[S_CWN]) / wt, (ve - s[S_CWE]) / wt, (vd - s[S_CWD]) / wt)
     s[S_HEAD_KNOWN] = 1.0
     return True

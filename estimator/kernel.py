@@ -96,9 +96,10 @@ COURSE_TILT_SIGMA_RAD = math.radians(5.0)
 """Tilt sigma of the course alignment: the fixes' noise (2.5 deg at 1 g, ``COURSE_WINDOW_S``) plus what an
 unknown latency does to a window in a 2-g turn (about as much again)."""
 COURSE_MIN_SPEED_M_S = 5.0
-"""Ground speed above which a vehicle with airspeed takes its GNSS course as a first heading: the course's
-noise is then a few degrees (0.3 m/s over 5 m/s), far inside the observer's start sigma of 20 deg; ArduPilot's
-DCM takes the course of a forward-flying vehicle from about the same speed. On the ground roll there is no
+"""Ground speed above which a vehicle with airspeed is taken to fly where it points (no sideslip) for its
+first alignment: the velocity's direction is then known to a few degrees (0.3 m/s over 5 m/s), far inside the
+observer's start sigma of 20 deg; ArduPilot's DCM takes the course of a forward-flying vehicle from about the
+same speed. On the ground roll there is no
 crab; in the air a cross-wind crab beyond 20 deg (a slow aircraft in a strong wind) makes the fixes
 inconsistent, and the observer's recovery rule restarts it."""
 HEADING_CONFIRM_RAD = math.radians(30.0)

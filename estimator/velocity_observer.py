@@ -59,9 +59,10 @@ O_RB_HEAD = 34  # ring buffer: index of the newest entry, entries held, time of 
 O_RB_COUNT = 35
 O_RB_T = 36
 O_T = 37  # time of the last propagation
-O_PW = 38  # the previous sample's body rate (3, rad/s) and specific force (3, m/s^2)
+O_PW = 38  # the previous sample's body rate (3, rad/s) and specific force (3, m/s^2); the sample period (s)
 O_PF = 41
-O_P = 44  # covariance (10 x 10, row-major)
+O_PDT = 44
+O_P = 45  # covariance (10 x 10, row-major)
 O_A = O_P + N_ERR * N_ERR  # scratch: Phi P (10 x 10), then P H^T (10 x 3) and the gain (10 x 3)
 O_E = O_A + N_ERR * N_ERR  # scratch: the transition's blocks E_tb, E_vt, E_vb (3 x 3 each)
 O_H = O_E + 27  # scratch: H's dtheta block (3 x 3) and its dL column (3)
@@ -110,6 +111,7 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     s[b + O_LAST_OK_T] = t
     s[b + O_T] = t
     s[b + O_RB_T] = -math.inf
+    s[b + O_PW] = math.nan  # no previous sample yet
     for i in range(N_ERR * N_ERR):
         s[b + O_P + i] = 0.0
     d = b + O_P
@@ -136,14 +138,27 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
     wx = gx - s[b + O_BX]
     wy = gy - s[b + O_BX + 1]
     wz = gz - s[b + O_BX + 2]
-    dw, dx, dy, dz = rotation_vector_to_quat(wx * dt, wy * dt, wz * dt)
-    qw, qx, qy, qz = renormalize(*multiply(s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2], s[b + O_QW + 3],
-                                           dw, dx, dy, dz))
+    if not math.isfinite(s[b + O_PW]):  # the first step after the start: no previous sample
+        _set_previous(s, b, wx, wy, wz, ax, ay, az)
+    # a sample carries the rate over its own period; a step longer than that (an IMU gap) was not measured
+    # for the rest, where the rate is taken to go linearly from the previous sample's to this one's: across
+    # a gap in a roll reversal that is the difference between a few degrees and twenty
+    pdt = s[b + O_PDT]  # the sample period, tracked (slowly across gaps, so a lasting change of rate is learnt)
+    k = 0.5 * (1.0 - pdt / dt) if pdt > 0.0 and dt > 1.5 * pdt else 0.0
+    s[b + O_PDT] = dt if pdt <= 0.0 else pdt + (0.1 if k == 0.0 else 0.01) * (dt - pdt)
+    ow, ox, oy, oz = s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2], s[b + O_QW + 3]
+    dw, dx, dy, dz = rotation_vector_to_quat((wx + k * (s[b + O_PW] - wx)) * dt, (wy + k * (s[b + O_PW + 1] - wy)) * dt,
+                                             (wz + k * (s[b + O_PW + 2] - wz)) * dt)
+    qw, qx, qy, qz = renormalize(*multiply(ow, ox, oy, oz, dw, dx, dy, dz))
     s[b + O_QW] = qw
     s[b + O_QW + 1] = qx
     s[b + O_QW + 2] = qy
     s[b + O_QW + 3] = qz
+    pn, pe, pd = rotate_body_to_earth(ow, ox, oy, oz, s[b + O_PF], s[b + O_PF + 1], s[b + O_PF + 2])
     fn, fe, fd = rotate_body_to_earth(qw, qx, qy, qz, ax, ay, az)
+    fn += k * (pn - fn)
+    fe += k * (pe - fe)
+    fd += k * (pd - fd)
     dvn = fn * dt
     dve = fe * dt
     dvd = (fd + c.gravity_m_s2) * dt
@@ -187,6 +202,10 @@ def _step_error(s, b: int, dt: float, wx: float, wy: float, wz: float, ax: float
     for i in range(3):
         s[b + O_P + i * (N_ERR + 1)] += q_t
         s[b + O_P + (3 + i) * (N_ERR + 1)] += q_v
+    _set_previous(s, b, wx, wy, wz, ax, ay, az)
+
+
+def _set_previous(s, b: int, wx: float, wy: float, wz: float, ax: float, ay: float, az: float) -> None:
     s[b + O_PW] = wx
     s[b + O_PW + 1] = wy
     s[b + O_PW + 2] = wz

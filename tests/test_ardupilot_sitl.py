@@ -40,7 +40,7 @@ def _tilt_rmse_max(path, offline: bool):
     return float(np.sqrt(np.mean(err ** 2))), float(err.max())
 
 
-# (file, offline, RMSE limit, max limit); measured: plane 0.69 / 2.29 online, 0.61 / 1.75 offline; copter
+# (file, offline, RMSE limit, max limit); measured: plane 0.73 / 2.41 online, 0.57 / 1.76 offline; copter
 # 0.48 / 2.81 online, 0.45 / 3.01 offline
 CASES = [("arduplane_sitl_turns_short.tlog", False, 0.8, 2.8), ("arduplane_sitl_turns_short.tlog", True, 0.75, 2.3),
          ("arducopter_sitl_moderate.tlog", False, 0.6, 3.3), ("arducopter_sitl_moderate.tlog", True, 0.6, 3.5)]

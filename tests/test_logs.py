@@ -125,7 +125,9 @@ def test_imu_instances_and_aiding(logs):
     assert tlog.imu_instances == [0, 1]
     assert "5 boots" in " ".join(tlog.counts.notes)
     assert np.all(np.diff(tlog.imu.t_s) > 0)
-    assert np.isfinite(tlog.imu.airspeed_m_s).sum() > 1000 and np.isfinite(tlog.imu.vel_ned_m_s[:, 2]).sum() > 1000
+    # a copter's VFR_HUD airspeed is an estimate, not airspeed aiding: dropped at the edge, with a note
+    assert tlog.imu.airspeed_m_s is None and any("rotorcraft" in n for n in tlog.counts.notes)
+    assert np.isfinite(tlog.imu.vel_ned_m_s[:, 2]).sum() > 1000
     first = read_log(TLOG, boot=0)
     assert first.imu.t_s[-1] < tlog.imu.t_s[-1] and first.reference.t_s.max() < 300
     assert tlog.vibration is not None and tlog.vibration.level_m_s2.shape[1] == 3

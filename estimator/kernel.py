@@ -43,6 +43,10 @@ filters on the step ``T0``:
    x-io Fusion).
 6. *Gyro bias*: at rest (gyro and accelerometer steady over a window) the bias follows the mean gyro; in
    motion an integral of the correction rate (eq. 5: otherwise a bias ``b`` costs ``tau * b``); bounded.
+7. *Velocity observer* (``velocity_observer=True``, with GNSS velocity): once a heading is known (a course
+   alignment for a vehicle with airspeed, :func:`_align_on_course`; a confirmed velocity alignment otherwise)
+   the error-state filter of :mod:`estimator.velocity_observer` gives the attitude and bias, and the gated
+   filter above runs slaved to it (:func:`_observer_step`), ready to go on alone when it stops.
 """
 
 from __future__ import annotations

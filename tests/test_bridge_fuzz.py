@@ -130,8 +130,17 @@ def test_fuzzed_frames_crash_nothing_and_output_stays_finite(tmp_path, autopilot
     t_us[0] += 10_000_000  # a gap: the estimator re-initialises from the accelerometer
     for _ in range(600):
         sock.sendto(valid_imu(), dest)
-    time.sleep(0.5)
-    drain()
+    # wait until the bridge has answered all of the clean data (no new ATTITUDE for half a second), as fast as
+    # the loaded machine allows: during the fuzzing the estimate may be anywhere (random velocities and
+    # airspeeds pass the decoder), so the last answer must be one to the clean samples
+    n_before = out["ATTITUDE"]
+    deadline = time.monotonic() + 20.0
+    while time.monotonic() < deadline:
+        n = out["ATTITUDE"]
+        time.sleep(0.5)
+        drain()
+        if out["ATTITUDE"] == n and n > n_before + 50:  # (a burst of 600 datagrams overflows the socket buffer)
+            break
     alive = bridge.alive
     assert bridge.stop() == 0 and alive, bridge.log
     stats = bridge.stats()

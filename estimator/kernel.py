@@ -103,9 +103,8 @@ COURSE_MIN_SPEED_M_S = 5.0
 """Ground speed above which a vehicle with airspeed is taken to fly where it points (no sideslip) for its
 first alignment: the velocity's direction is then known to a few degrees (0.3 m/s over 5 m/s), far inside the
 observer's start sigma of 20 deg; ArduPilot's DCM takes the course of a forward-flying vehicle from about the
-same speed. On the ground roll there is no
-crab; in the air a cross-wind crab beyond 20 deg (a slow aircraft in a strong wind) makes the fixes
-inconsistent, and the observer's recovery rule restarts it."""
+same speed. On the ground roll there is no crab; in the air a cross-wind crab beyond 20 deg (a slow aircraft in
+a strong wind) makes the fixes inconsistent, and the observer's recovery rule restarts it."""
 HEADING_CONFIRM_RAD = math.radians(30.0)
 """A heading window confirms the alignment when its horizontal velocity change is three times
 ``heading_min_dv_m_s`` and points within this of the attitude's prediction: the range over which the velocity
@@ -608,6 +607,16 @@ def _matrix_to_quat(r00: float, r01: float, r02: float, r10: float, r11: float, 
     return normalize((r10 - r01) * k, (r02 + r20) * k, (r12 + r21) * k, z)
 
 
+def _restart_from(s, c, aw: float, ax: float, ay: float, az: float) -> None:
+    """The gated filter restarts from the inclination ``q_A`` given (an alignment from velocity): the low-pass
+    primed with gravity, the gate open, as at initialisation (tau ramps up again)."""
+    _set_q(s, S_AW, aw, ax, ay, az)
+    gx, gy, gz = rotate_body_to_earth(aw, -ax, -ay, -az, 0.0, 0.0, -c.gravity_m_s2)
+    _prime_low_pass(s, gx, gy, gz)
+    for i in (S_GATED, S_GATED_T, S_FORCE_T, S_CRX, S_CRY, S_NERR):
+        s[i] = 0.0
+
+
 def _align_from_windows(s, c, allowed: bool):
     """2c. Attitude from two heading windows. Over each window ``q_A`` takes the specific force integrated in
     I onto ``dv - g T`` in NED, exactly; two windows whose accelerations differ give the whole of ``q_A``,
@@ -637,12 +646,7 @@ def _align_from_windows(s, c, allowed: bool):
             if s[S_HEAD_KNOWN] < 0.5:
                 if s[S_HEAD_KNOWN] < -0.5:  # re-aligned: the statistics forget the wrong attitude
                     s[S_PLIN] = 0.0
-                _set_q(s, S_AW, aw, ax, ay, az)
-                gx, gy, gz = rotate_body_to_earth(aw, -ax, -ay, -az, 0.0, 0.0, -g)
-                _prime_low_pass(s, gx, gy, gz)
-                # a restart, as at initialisation: tau ramps up again, the statistics forget the wrong attitude
-                for i in (S_GATED, S_GATED_T, S_FORCE_T, S_CRX, S_CRY, S_NERR):
-                    s[i] = 0.0
+                _restart_from(s, c, aw, ax, ay, az)
             else:  # the twist about NED z of the rotation from the current q_A to the solution
                 dw, _x, _y, dz = multiply(aw, ax, ay, az, s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ])
                 dpsi = 2.0 * math.atan(dz / dw) if dw != 0.0 else math.pi
@@ -1135,13 +1139,10 @@ def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     h = 0.5 * phi
     sh = math.sin(h)
     qa = renormalize(*multiply(math.cos(h), un * sh, ue * sh, ud * sh, aw, axq, ayq, azq))
-    _set_q(s, S_AW, qa[0], qa[1], qa[2], qa[3])
+    _restart_from(s, c, qa[0], qa[1], qa[2], qa[3])  # the gated filter too, as after a TRIAD alignment
+    s[S_PLIN] = 0.0
     qw, qx, qy, qz = renormalize(*multiply(qa[0], qa[1], qa[2], qa[3], s[S_IW], s[S_IX], s[S_IY], s[S_IZ]))
     _set_q(s, S_QW, qw, qx, qy, qz)
-    gx, gy, gz = rotate_body_to_earth(qa[0], -qa[1], -qa[2], -qa[3], 0.0, 0.0, -g)
-    _prime_low_pass(s, gx, gy, gz)  # the gated filter restarts from this attitude, as after a TRIAD alignment
-    for i in (S_GATED, S_GATED_T, S_FORCE_T, S_CRX, S_CRY, S_NERR, S_PLIN):
-        s[i] = 0.0
     wt = s[S_CW_T]
     # the window's direction is known to two fixes' noise (the vertical's, twice the horizontal, dominating) over
     # its length: near weightlessness (a push-over) that is the larger term

@@ -58,11 +58,10 @@ O_N_REJ = 33  # fixes rejected since the start
 O_RB_HEAD = 34  # ring buffer: index of the newest entry, entries held, time of the newest
 O_RB_COUNT = 35
 O_RB_T = 36
-O_T = 37  # time of the last propagation
-O_PW = 38  # the previous sample's body rate (3, rad/s) and specific force (3, m/s^2); the sample period (s)
-O_PF = 41
-O_PDT = 44
-O_P = 45  # covariance (10 x 10, row-major)
+O_PW = 37  # the previous sample's body rate (3, rad/s) and specific force (3, m/s^2); the sample period (s)
+O_PF = 40
+O_PDT = 43
+O_P = 44  # covariance (10 x 10, row-major)
 O_A = O_P + N_ERR * N_ERR  # scratch: Phi P (10 x 10), then P H^T (10 x 3) and the gain (10 x 3)
 O_E = O_A + N_ERR * N_ERR  # scratch: the transition's blocks E_tb, E_vt, E_vb (3 x 3 each)
 O_H = O_E + 27  # scratch: H's dtheta block (3 x 3) and its dL column (3)
@@ -109,7 +108,6 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     for i in range(O_CN, O_P):
         s[b + i] = 0.0
     s[b + O_LAST_OK_T] = t
-    s[b + O_T] = t
     s[b + O_RB_T] = -math.inf
     s[b + O_PW] = math.nan  # no previous sample yet
     for i in range(N_ERR * N_ERR):
@@ -179,7 +177,6 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
     f_dyn = math.sqrt(ax * ax + ay * ay + az * az) - c.gravity_m_s2
     s[b + O_F2] += f_dyn * f_dyn * dt
     _step_error(s, b, dt, wx, wy, wz, ax, ay, az)
-    s[b + O_T] = t
     if s[b + O_IT] >= O_COV_STEP_S:
         _propagate_covariance(s, b, c)
     if t - s[b + O_RB_T] >= _rb_spacing(c):

@@ -30,9 +30,7 @@ LIMIT_DEG = 1.5
 
 def starts_of_run(spec: suite.RunSpec, every_s: float) -> dict:
     """Every start of one run: the tilt max (deg) from 10 s after the start to the end, per start."""
-    rng = np.random.default_rng(spec.seed)
-    imu_name, overrides, sensors = suite.draw_spec(rng, suite.AIRFRAMES[spec.airframe], spec.duration_s)
-    flight, streams = suite.fly_and_measure(spec, imu_name, overrides, sensors)
+    flight, streams = suite.fly_and_measure(spec, *suite.drawn_conditions(spec))
     imu = streams.imu
     t = imu.t_s
     q_true = flight.q[imu.kept]

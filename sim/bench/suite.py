@@ -39,7 +39,7 @@ from gyrovert.sim.flight.suite_flight import fly_manoeuvre, load_factor_range
 from gyrovert.sim.sensors.imu_model import preset
 from gyrovert.sim.sensors.suite_sensors import SensorSpec, make_streams
 
-__all__ = ["RunSpec", "run_list", "draw_spec", "fly_and_measure",
+__all__ = ["RunSpec", "run_list", "draw_spec", "drawn_conditions", "fly_and_measure",
            "run_one", "compare", "Margins", "ESTIMATORS", "TARGET_RMSE_DEG",
            "TARGET_MAX_DEG", "summarise"]
 
@@ -153,6 +153,14 @@ def parse_sensor_overrides(items: list[str]) -> dict:
     return out
 
 
+def drawn_conditions(spec: RunSpec, sensor_overrides: dict | None = None) -> tuple[str, dict, SensorSpec]:
+    """The run's IMU preset, its overrides and sensor conditions, drawn from its seed; ``sensor_overrides``
+    replace fields of the drawn :class:`SensorSpec` after the draw, so nothing else of the run changes."""
+    imu_name, overrides, sensors = draw_spec(np.random.default_rng(spec.seed), AIRFRAMES[spec.airframe],
+                                             spec.duration_s)
+    return imu_name, overrides, replace(sensors, **sensor_overrides) if sensor_overrides else sensors
+
+
 def fly_and_measure(spec: RunSpec, imu_name: str, overrides: dict, sensors: SensorSpec):
     """Fly the run's manoeuvre and make its sensor streams: ``(flight, streams)``."""
     flight = fly_manoeuvre(AIRFRAMES[spec.airframe], spec.manoeuvre, spec.duration_s, spec.rate_hz)
@@ -167,11 +175,7 @@ def run_one(spec: RunSpec, sensor_overrides: dict | None = None) -> dict:
     ``sensor_overrides`` replaces fields of the drawn :class:`SensorSpec` (after the draw, so nothing else
     of the run changes): what-if runs, e.g. GNSS without latency."""
     t_start = time.perf_counter()
-    airframe = AIRFRAMES[spec.airframe]
-    rng = np.random.default_rng(spec.seed)
-    imu_name, overrides, sensors = draw_spec(rng, airframe, spec.duration_s)
-    if sensor_overrides:
-        sensors = replace(sensors, **sensor_overrides)
+    imu_name, overrides, sensors = drawn_conditions(spec, sensor_overrides)
     out: dict = {"id": spec.run_id, "split": spec.split, "airframe": spec.airframe, "manoeuvre": spec.manoeuvre,
                  "k": spec.k, "seed": spec.seed, "duration_s": spec.duration_s, "rate_hz": spec.rate_hz,
                  "imu": imu_name, "imu_overrides": overrides, "sensors": sensors.as_dict(), "scores": {},

@@ -36,11 +36,13 @@ filters on the step ``T0``:
 5. *Gate*: during prolonged acceleration the correction is switched off and the gyro runs alone. Closed when,
    averaged over ``gate_window_s``, the correction rate exceeds what a (bounded, estimated) gyro bias could
    need, or the filtered specific force's norm differs from ``g`` (rotation cannot change that norm, only a
-   non-zero-mean acceleration can). Reopens when the filtered vertical agrees with the gyro's again, or when
-   the measured specific force has stayed near ``g`` for a window (the acceleration is over; the low-pass,
-   which still remembers it, restarts from the current sample as at start-up); after
-   ``gate_recovery_s`` closed it is forced open for ``gate_recovery_on_s`` (never gyro-only for ever, as in
-   x-io Fusion).
+   non-zero-mean acceleration can); while the filter converges (three windows after a start) only the norm
+   of the measured specific force can close it. Reopens when the filtered vertical agrees with the gyro's
+   again and the measured norm is near ``g``. One recovery rule: the closed gate reopens, the low-pass
+   restarting from the current sample, when an estimate-free test says that sample is gravity: the measured
+   specific force has stayed near ``g`` for a window (the acceleration is over), or a steady coordinated
+   turn gives the vertical (its rotation axis, step 2). There is no forced reopening on a timer: an
+   acceleration that lasts (a loop, a 60-degree turn) is flown on the gyro for as long as it lasts.
 6. *Gyro bias*: at rest (gyro and accelerometer steady over a window) the bias follows the mean gyro; in
    motion an integral of the correction rate (eq. 5: otherwise a bias ``b`` costs ``tau * b``); bounded.
 7. *Velocity observer* (``velocity_observer=True``, with GNSS velocity): once a heading is known (a course
@@ -105,6 +107,9 @@ first alignment: the velocity's direction is then known to a few degrees (0.3 m/
 observer's start sigma of 20 deg; ArduPilot's DCM takes the course of a forward-flying vehicle from about the
 same speed. On the ground roll there is no crab; in the air a cross-wind crab beyond 20 deg (a slow aircraft in
 a strong wind) makes the fixes inconsistent, and the observer's recovery rule restarts it."""
+NORM_MEAN_S = 0.1
+"""The gate's norm test averages the specific force (in I) over this long first: many periods of any engine or
+propeller vibration (20 Hz and up), short against the onset of a manoeuvre."""
 HEADING_CONFIRM_RAD = math.radians(30.0)
 """A heading window confirms the alignment when its horizontal velocity change is three times
 ``heading_min_dv_m_s`` and points within this of the attitude's prediction: the range over which the velocity
@@ -149,10 +154,11 @@ S_PLIN = _slots("lin_ms", 1, "(m/s^2)^2", "mean square linear acceleration")
 S_PGYR = _slots("rate_ms", 1, "(rad/s)^2", "mean square body rate")
 S_CRX, S_CRY = _slots("gate_rate", 2, "rad/s", "gate: mean correction rate (NED, horizontal)")
 S_NERR = _slots("gate_norm_err", 1, "m/s^2", "gate: mean |norm of filtered specific force - g|")
-S_RAWN = _slots("gate_raw_norm_err", 1, "m/s^2", "gate: mean |norm of compensated specific force - g|")
+S_RAWN = _slots("gate_raw_norm_err", 1, "m/s^2", "gate: mean |norm of the norm_mean vector - g|")
 S_GATED = _slots("gated", 1, "bool", "1.0 while the gate is closed")
 S_GATED_T = _slots("gated_t", 1, "s", "time closed")
-S_FORCE_T = _slots("recovery_t", 1, "s", "remaining forced-open (recovery) time")
+S_MX, S_MY, S_MZ = _slots("norm_mean", 3, "m/s^2",
+                          "gate: the (compensated) specific force in I averaged over NORM_MEAN_S")
 S_ELAPSED = _slots("elapsed", 1, "s", "time since (re-)initialisation (or since the low-pass restarted)")
 S_TAU = _slots("tau", 1, "s", "current tau of the low-pass")
 S_AS = _slots("airspeed", 1, "m/s", "last airspeed")
@@ -221,8 +227,6 @@ class Coefficients(NamedTuple):
     gate_rate_threshold_rad_s: float
     gate_norm_threshold_m_s2: float
     gate_resume_angle_rad: float
-    gate_recovery_s: float
-    gate_recovery_on_s: float
     startup_tau_s: float
     aiding_timeout_s: float
     aiding_accel_tau_s: float
@@ -282,12 +286,10 @@ def _reset(s, c, gx: float, gy: float, gz: float, ax: float, ay: float, az: floa
     _set_q(s, S_IW, qw, qx, qy, qz)
     _set_q(s, S_AW, 1.0, 0.0, 0.0, 0.0)
     fx, fy, fz = rotate_body_to_earth(qw, qx, qy, qz, ax, ay, az)
-    _set3(s, S_LX, fx, fy, fz)
-    _set3(s, S_VX, 0.0, 0.0, 0.0)
-    s[S_LP_INIT] = 1.0
+    _prime_low_pass(s, fx, fy, fz)
     _set3(s, S_RGX, gx, gy, gz)
     _set3(s, S_RAX, ax, ay, az)
-    for i in (S_REST_T, S_PLIN, S_PGYR, S_CRX, S_CRY, S_NERR, S_RAWN, S_GATED, S_GATED_T, S_FORCE_T, S_ELAPSED,
+    for i in (S_REST_T, S_PLIN, S_PGYR, S_CRX, S_CRY, S_NERR, S_RAWN, S_GATED, S_GATED_T, S_ELAPSED,
               S_HEAD_CONF, S_CW_OPEN, S_CW_T, S_AS_N, S_AS_DOT, S_GV_N, S_JX, S_JY, S_JZ, S_J_T):
         s[i] = 0.0
     s[S_TAU] = c.startup_tau_s if not c.plain else c.tau_s
@@ -613,7 +615,7 @@ def _restart_from(s, c, aw: float, ax: float, ay: float, az: float) -> None:
     _set_q(s, S_AW, aw, ax, ay, az)
     gx, gy, gz = rotate_body_to_earth(aw, -ax, -ay, -az, 0.0, 0.0, -c.gravity_m_s2)
     _prime_low_pass(s, gx, gy, gz)
-    for i in (S_GATED, S_GATED_T, S_FORCE_T, S_CRX, S_CRY, S_NERR):
+    for i in (S_GATED, S_GATED_T, S_CRX, S_CRY, S_NERR):
         s[i] = 0.0
 
 
@@ -683,7 +685,10 @@ def _steady_turn_vertical(s, c, g: float, gx: float, gy: float, gz: float, dt: f
     dgx = gx - s[S_RGX]
     dgy = gy - s[S_RGY]
     dgz = gz - s[S_RGZ]
-    if dgx * dgx + dgy * dgy + dgz * dgz > 0.04 * w2:  # not steady: the rate moves by more than 20 % of itself
+    # not steady: the rate moves by more than 20 % of itself, beyond what the gyro noise measured at rest makes
+    # of a sample (S_NGYR is the mean square over two axes; 5.4 times the mean square over three is chi-square's
+    # 99.9 % point)
+    if dgx * dgx + dgy * dgy + dgz * dgz > 0.04 * w2 + 8.1 * s[S_NGYR]:
         s[S_TURN_T] = 0.0
         return False
     ax = s[S_RAX]
@@ -873,6 +878,7 @@ def _adapt_tau(s, c, dt: float, ex: float, ey: float, ez: float, wx: float, wy: 
 
 def _prime_low_pass(s, lx: float, ly: float, lz: float) -> None:
     _set3(s, S_LX, lx, ly, lz)
+    _set3(s, S_MX, lx, ly, lz)
     _set3(s, S_VX, 0.0, 0.0, 0.0)
     s[S_LP_INIT] = 1.0
 
@@ -905,62 +911,88 @@ def _vertical_of(s, lx: float, ly: float, lz: float):
     return ux, uy, uz, un, _tilt_angle(math.sqrt(ux * ux + uy * uy), -uz)
 
 
+def _norm_test(s, c, dt: float, lx: float, ly: float, lz: float, turn: bool, iw: float, ix: float, iy: float,
+               iz: float, ax: float, ay: float, az: float) -> None:
+    """The gate's norm test: the mean over ``gate_window_s`` of ``| |m| - g |``, ``m`` the specific force in I
+    averaged over ``NORM_MEAN_S`` (vibration averages out of ``m``, a manoeuvre does not; in I, rotation does
+    not shrink it). Compensated by the aiding when there is some; in a steady turn the accelerometer itself
+    (the turn's vertical has the norm g by construction)."""
+    if turn:
+        lx, ly, lz = rotate_body_to_earth(iw, ix, iy, iz, ax, ay, az)
+    km = dt / (NORM_MEAN_S + dt)
+    s[S_MX] += km * (lx - s[S_MX])
+    s[S_MY] += km * (ly - s[S_MY])
+    s[S_MZ] += km * (lz - s[S_MZ])
+    m = math.sqrt(s[S_MX] * s[S_MX] + s[S_MY] * s[S_MY] + s[S_MZ] * s[S_MZ])
+    kq = dt / (c.gate_window_s + dt)
+    s[S_RAWN] += kq * (abs(m - c.gravity_m_s2) - s[S_RAWN])
+
+
 def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: float, ly: float,
-          lz: float):
-    """5. Gate: prolonged acceleration -> gyro only, with the recovery rules (module docstring). Returns
+          lz: float, turn: bool):
+    """5. Gate: prolonged acceleration -> gyro only, with the recovery rule (module docstring). Returns
     (gated, recovery, restarted): ``restarted`` when the low-pass was restarted from this sample."""
     kg = dt / (c.gate_window_s + dt)
     s[S_NERR] += kg * (abs(un - c.gravity_m_s2) - s[S_NERR])
     gated = s[S_GATED] > 0.5
     recovery = False
     restarted = False
-    if not (c.gate_enabled and s[S_ELAPSED] > 3.0 * c.gate_window_s):
-        s[S_CRX] += kg * (crx - s[S_CRX])
-        s[S_CRY] += kg * (cry - s[S_CRY])
+    if not c.gate_enabled:
         gated = False
-    elif s[S_FORCE_T] > 0.0:
-        s[S_FORCE_T] -= dt
+    elif turn:  # the steady turn's vertical is gravity by its own test, whatever the estimate says
+        if gated:
+            _restart_low_pass(s, lx, ly, lz)
+            restarted = True
+            recovery = True
         gated = False
-        recovery = True
-    elif not gated:
-        s[S_CRX] += kg * (crx - s[S_CRX])
-        s[S_CRY] += kg * (cry - s[S_CRY])
-        if (math.sqrt(s[S_CRX] * s[S_CRX] + s[S_CRY] * s[S_CRY]) > c.gate_rate_threshold_rad_s
-                or s[S_NERR] > c.gate_norm_threshold_m_s2):
-            gated = True
-            s[S_GATED_T] = 0.0
-    else:
+    elif gated:
         gated, recovery, restarted = _gate_reopen(s, c, dt, phi, lx, ly, lz)
+    else:
+        s[S_CRX] += kg * (crx - s[S_CRX])
+        s[S_CRY] += kg * (cry - s[S_CRY])
+        if s[S_ELAPSED] <= 3.0 * c.gate_window_s:
+            # converging (three windows after a start): the correction rate and the filtered norm are not yet
+            # meaningful, the measured norm is. Once converged the low-pass averages zero-mean accelerations
+            # (a hand's) out, and its norm is the test: the measured norm would close it on every shake.
+            gated = s[S_RAWN] > c.gate_norm_threshold_m_s2
+        else:
+            gated = (math.sqrt(s[S_CRX] * s[S_CRX] + s[S_CRY] * s[S_CRY]) > c.gate_rate_threshold_rad_s
+                     or s[S_NERR] > c.gate_norm_threshold_m_s2)
+    if gated and s[S_GATED] < 0.5:
+        s[S_GATED_T] = 0.0
+    if not gated:
+        s[S_GATED_T] = 0.0
+        if s[S_GATED] > 0.5:
+            s[S_CRX] = 0.0
+            s[S_CRY] = 0.0
     s[S_GATED] = 1.0 if gated else 0.0
     return gated, recovery, restarted
 
 
+def _restart_low_pass(s, lx: float, ly: float, lz: float) -> None:
+    """The low-pass restarts from this sample, as at start-up (tau ramping up again from ``startup_tau_s``)."""
+    _prime_low_pass(s, lx, ly, lz)
+    s[S_ELAPSED] = 0.0
+    s[S_PLIN] = 0.0
+    s[S_NERR] = 0.0
+
+
 def _gate_reopen(s, c, dt: float, phi: float, lx: float, ly: float, lz: float):
-    """The closed gate reopens when the filtered vertical agrees with the gyro's again; or when the measured
-    specific force has been steady at g for a window (the acceleration is over, but the low-pass still
-    remembers it: it restarts from this sample, tau ramping up again from ``startup_tau_s``); or, after
-    ``gate_recovery_s`` closed, by force for ``gate_recovery_on_s``."""
+    """The closed gate reopens when the filtered vertical agrees with the gyro's again and the measured specific
+    force is near g; or, the recovery rule, when the measured specific force has been near g for a window (the
+    acceleration is over, but the low-pass still remembers it: it restarts from this sample)."""
     s[S_GATED_T] += dt
     gated = True
     recovery = False
     restarted = False
-    if phi < c.gate_resume_angle_rad and s[S_NERR] < 0.5 * c.gate_norm_threshold_m_s2:
+    thr = c.gate_norm_threshold_m_s2
+    if phi < c.gate_resume_angle_rad and s[S_NERR] < 0.5 * thr and s[S_RAWN] < 0.5 * thr:
         gated = False
-    elif s[S_RAWN] < 0.25 * c.gate_norm_threshold_m_s2 and s[S_GATED_T] > c.gate_window_s:
+    elif s[S_RAWN] < 0.5 * thr and s[S_GATED_T] > c.gate_window_s:
         gated = False
         restarted = True
-        _prime_low_pass(s, lx, ly, lz)
-        s[S_ELAPSED] = 0.0
-        s[S_PLIN] = 0.0
-        s[S_NERR] = 0.0
-    elif s[S_GATED_T] > c.gate_recovery_s:
-        s[S_FORCE_T] = c.gate_recovery_on_s
-        gated = False
         recovery = True
-    if not gated:
-        s[S_CRX] = 0.0
-        s[S_CRY] = 0.0
-        s[S_GATED_T] = 0.0
+        _restart_low_pass(s, lx, ly, lz)
     return gated, recovery, restarted
 
 
@@ -993,7 +1025,6 @@ def _correct(s, c, dt: float, tau: float, ux: float, uy: float, uz: float, phi: 
 def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
                   accel_ok: bool, airspeed: float, vn: float, ve: float, vd: float) -> int:
     """The default filter (see the module docstring, steps 1-6)."""
-    g = c.gravity_m_s2
     status = ST_INITIALISED
     s[S_ELAPSED] += dt
     at_rest = _rest_detect(s, c, t, dt, gx, gy, gz, ax, ay, az, accel_ok)
@@ -1031,9 +1062,9 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
         return _gyro_only(s, c, qw, qx, qy, qz, dt, at_rest, status)
 
     f_norm = math.sqrt(lx * lx + ly * ly + lz * lz)
-    if accel_ok:  # the gate's mean |norm - g| of the compensated specific force, over this step (or interval)
-        kq = dt_lp / (c.gate_window_s + dt_lp)
-        s[S_RAWN] += kq * (abs(f_norm - g) - s[S_RAWN])
+    turn = (status & ST_TURN) != 0
+    if accel_ok:
+        _norm_test(s, c, dt_lp, lx, ly, lz, turn, iw, ix, iy, iz, ax, ay, az)
     if not ((accel_ok or velocity_aided) and f_norm > c.min_accel_norm_m_s2):
         return _gyro_only(s, c, qw, qx, qy, qz, dt, at_rest, status | ST_ACCEL_UNUSABLE)
 
@@ -1049,7 +1080,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     sxy = math.sqrt(ux * ux + uy * uy)
     crx = -phi * uy / sxy / dt_lp if sxy > 1e-12 else 0.0
     cry = phi * ux / sxy / dt_lp if sxy > 1e-12 else 0.0
-    gated, recovery, restarted = _gate(s, c, dt_lp, un, phi, crx, cry, lx, ly, lz)
+    gated, recovery, restarted = _gate(s, c, dt_lp, un, phi, crx, cry, lx, ly, lz, turn)
     if recovery:
         status |= ST_RECOVERY
     if gated:

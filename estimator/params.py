@@ -20,8 +20,8 @@ _POSITIVE = (
     "max_gap_s", "hold_gap_s", "gravity_m_s2", "tau_min_s", "tau_max_s", "adapt_rate_floor_rad_s", "stats_window_s",
     "bias_limit_rad_s", "rest_window_s", "rest_gyro_threshold_rad_s", "rest_accel_threshold_m_s2",
     "bias_rest_tau_s", "rest_max_speed_m_s", "rest_max_tilt_change_rad", "gate_window_s",
-    "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2", "gate_resume_angle_rad", "gate_recovery_s",
-    "gate_recovery_on_s", "startup_tau_s", "aiding_timeout_s", "aiding_accel_tau_s",
+    "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2", "gate_resume_angle_rad", "startup_tau_s",
+    "aiding_timeout_s", "aiding_accel_tau_s",
     "heading_aiding_tau_s", "heading_window_s", "heading_aiding_ref_accel_m_s2", "turn_min_rate_rad_s",
     "turn_consistency", "gnss_max_latency_s", "gnss_vel_sigma_m_s", "gnss_innovation_gate"
 )
@@ -163,17 +163,14 @@ class FilterParams:
 
     gate_norm_threshold_m_s2: float = 0.5
     """Gated filter: the gate closes when the filtered specific force's norm differs from ``g`` by more
-    than this on average (m/s^2); rotation cannot change that norm. Default 0.5 (about 5 % of g)."""
+    than this on average (m/s^2); rotation cannot change that norm. The closed gate's recovery rule takes the
+    acceleration to be over when the specific force (averaged over 0.1 s, against vibration) has been within
+    half of this of ``g`` for ``gate_window_s``. Default 0.5 (about 5 % of g: an accelerometer's scale
+    error, 1-2 % uncalibrated, stays inside half of it)."""
 
     gate_resume_angle_rad: float = math.radians(5.0)
     """Gated filter: the gate reopens when the filtered vertical is within this angle of the gyro's and
     the norm error below half its threshold (rad). Default 5 deg."""
-
-    gate_recovery_s: float = 10.0
-    """Gated filter: after this long closed (s) the gate is forced open (the recovery rule). Default 10 s."""
-
-    gate_recovery_on_s: float = 5.0
-    """Gated filter: how long a forced recovery keeps the gate open (s). Default 5 s."""
 
     startup_tau_s: float = 0.2
     """Gated filter: right after initialisation ``tau`` is at most ``startup_tau_s + t`` (fast

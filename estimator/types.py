@@ -36,7 +36,8 @@ class Status:
     AT_REST = 128
     """Rest detected (gyro and accelerometer steady): the gyro bias is learnt from the mean gyro."""
     RECOVERY = 256
-    """The gate stayed closed too long and is forced open (the recovery rule)."""
+    """The closed gate reopened by the recovery rule: the specific force has been at g for a window (the
+    acceleration is over), or a steady turn gives the vertical; the low-pass restarted from this sample."""
     AIDED_AIRSPEED = 512
     """The specific force was compensated with the kinematic acceleration from airspeed."""
     AIDED_VELOCITY = 1024

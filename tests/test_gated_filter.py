@@ -73,9 +73,10 @@ def test_gps_velocity_aiding_at_5_hz(turn, heading_deg):
 
 def test_unaided_steady_turn_takes_the_vertical_from_the_rotation_axis():
     """Unaided, in a steady coordinated turn the rotation axis is the vertical and the accelerometer's norm and
-    direction confirm it: measured 7.2 and 11.2 deg RMSE at 30 and 60 degrees of bank, against 23.9 and 22.7
-    without it (the error left is the roll-in and roll-out, before the turn is steady for a second)."""
-    for bank, limit in ((30.0, 0.4), (60.0, 0.6)):
+    direction confirm it: measured 3.6, 2.9 and 2.1 deg RMSE at 15, 30 and 60 degrees of bank, against 12.1,
+    8.7 and 4.4 without it (the error left is the roll-in and roll-out, before the turn is steady for a
+    second). At 15 degrees the turn's 3 deg/s is steady only within the gyro noise measured at rest."""
+    for bank, limit in ((15.0, 0.4), (30.0, 0.45), (60.0, 0.6)):
         t, gyro, accel, q, _, _ = coordinated_turn(math.radians(bank), 50.0, 200.0, hold_s=40.0, noise=True,
                                                    seed=int(bank))
         est = estimate(t, gyro, accel, FilterParams())
@@ -83,41 +84,44 @@ def test_unaided_steady_turn_takes_the_vertical_from_the_rotation_axis():
         assert (est.status & Status.STEADY_TURN).any()
         assert metrics.rmse(tilt_deg(est, q)) < limit * metrics.rmse(tilt_deg(without, q))
         in_turn = (t > 25.0) & (t < 50.0)  # steady for a while: the vertical is the rotation axis
-        assert np.median(tilt_deg(est, q)[in_turn]) < 1.0  # (a gate recovery mid-turn still costs up to 10 deg)
+        assert np.median(tilt_deg(est, q)[in_turn]) < 1.0  # measured 0.51, 0.52, 0.33
 
 
-def test_gate_closes_in_a_steep_unaided_turn_and_halves_the_error():
-    t, gyro, accel, q, _, _ = coordinated_turn(math.radians(60.0), 50.0, 200.0, hold_s=40.0, noise=True, seed=1)
+def test_gate_closes_in_a_steep_unaided_turn_and_holds_it_on_the_gyro():
+    """Without the steady-turn vertical, the gate alone: closed through the whole 60-degree turn (no timer
+    forces it open), the tilt held on the gyro. Measured 4.4 deg RMSE (the roll-in before the gate closes)
+    against the plain filter's 42.9."""
+    t, gyro, accel, q, _, _ = coordinated_turn(math.radians(60.0), 50.0, 200.0, hold_s=40.0, noise=True, seed=60)
     est = estimate(t, gyro, accel, FilterParams(turn_vertical=False))
     plain = estimate(t, gyro, accel, FilterParams(plain=True, tau_s=2.0))
     in_turn = (t > 13.0) & (t < 53.0)
-    assert est.gated[in_turn].mean() > 0.5  # the gate alone, without the steady-turn vertical
-    assert metrics.rmse(tilt_deg(est, q)) < 0.6 * metrics.rmse(tilt_deg(plain, q))  # measured 23.5 vs 42.9
+    assert est.gated[in_turn].mean() > 0.99
+    assert metrics.rmse(tilt_deg(est, q)) < 0.2 * metrics.rmse(tilt_deg(plain, q))
     err = tilt_deg(est, q)
     # level again (roll-out ends at t = 56 s): the gate reopens and the tilt is back under 1 degree within
-    # 10 s (measured: 29.6 deg at 62 s, 0.14 at 64 s, 0.04 at 66 s)
+    # 10 s (measured 0.04 deg after 65 s)
     assert err[t > 65.0].max() < 1.0
 
 
-def test_recovery_rule_bounds_gyro_only_time():
-    """A permanent acceleration: the gate closes, and after gate_recovery_s it is forced open."""
+def test_recovery_rule_ends_the_gyro_only_time_when_the_acceleration_ends():
+    """A 30-s forward acceleration of 0.4 g without rotation (a catapult, a sled): unaided it looks like a
+    22-degree pitch-up; the gate holds the attitude on the gyro for as long as it lasts, and the recovery rule
+    (the specific force near g for a window) reopens it when it is over. Measured: gated 1.9 s after the
+    onset with 6.5 deg of error, gated throughout after that, reopened 2.3 s after the end, 0.04 deg after."""
     rate = 200.0
     n = int(60 * rate)
     t = np.arange(n) / rate
     accel = specific_force_frd(np.tile([1.0, 0, 0, 0], (n, 1)), (0.4 * G, 0.0, 0.0))
     accel[: int(10 * rate)] = (0.0, 0.0, -G)
-    params = FilterParams(gate_recovery_s=10.0, gate_recovery_on_s=5.0)
-    est = estimate(t, np.zeros((n, 3)), accel, params)
-    gated = est.gated
-    assert gated.any()
-    recovery = (est.status & Status.RECOVERY) > 0
-    first_recovery = np.argmax(recovery)
-    assert recovery.any()
-    run_start = first_recovery - np.argmin(gated[:first_recovery][::-1])  # start of the gated run before it
-    assert t[first_recovery] - t[run_start] == pytest.approx(10.0, abs=0.05)
-    # the longest run of consecutive gated samples never exceeds the recovery time
-    runs = np.diff(np.flatnonzero(np.diff(np.concatenate([[0], gated.astype(int), [0]]))))[::2]
-    assert runs.max() / rate <= 10.0 + 1.0 / rate
+    accel[int(40 * rate):] = (0.0, 0.0, -G)
+    est = estimate(t, np.zeros((n, 3)), accel, FilterParams())
+    err = np.degrees(metrics.inclination_error_rad(est.q, np.tile([1.0, 0, 0, 0], (n, 1))))
+    assert est.gated[(t > 13.0) & (t < 40.0)].all()
+    assert err[(t > 10.0) & (t < 40.0)].max() < 8.0  # the onset, before the gate closes; 22 deg ungated
+    recovery_t = t[(est.status & Status.RECOVERY) > 0]
+    assert recovery_t.size and 40.0 < recovery_t[0] < 44.0
+    assert not est.gated[t > 45.0].any()
+    assert err[t > 45.0].max() < 0.1
 
 
 def test_gate_can_be_switched_off():

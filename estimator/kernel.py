@@ -191,6 +191,8 @@ S_TDX, S_TDY, S_TDZ = _slots("turn_down", 3, "1", "steady-turn vertical (body fr
 S_TURN_T = _slots("turn_t", 1, "s", "how long the steady-turn test has held")
 S_NGYR, S_NACC, S_NOISE_T = _slots("rest_noise", 3, "(rad/s)^2, (m/s^2)^2, s",
                                    "at rest: mean square gyro and accel x, y deviation from their means; rest time")
+S_REST_LAST_T = _slots("rest_last_t", 1, "s", "time of the last sample at rest (valid once rest_noise's time > 0)")
+S_NOISE_DT = _slots("rest_noise_dt", 1, "s", "at rest: mean sample period")
 S_OBS = _slots("observer", OBS_SIZE, "mixed", "velocity observer (estimator/velocity_observer.py: O_* offsets)").start
 N_STATE = STATE_LAYOUT[-1][1] + STATE_LAYOUT[-1][2]
 
@@ -754,6 +756,7 @@ def _rest_detect(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax:
     at_rest = s[S_REST_T] >= c.rest_min_duration_s
     if at_rest:
         _learn_noise(s, dt, dgx * dgx + dgy * dgy, dax * dax + day * day)
+        s[S_REST_LAST_T] = t
     return at_rest
 
 
@@ -763,6 +766,7 @@ def _learn_noise(s, dt: float, gyro_sq: float, accel_sq: float) -> None:
     s[S_NOISE_T] += dt
     k = dt / s[S_NOISE_T]
     s[S_NGYR] += k * (gyro_sq - s[S_NGYR])
+    s[S_NOISE_DT] += k * (dt - s[S_NOISE_DT])
     s[S_NACC] += k * (accel_sq - s[S_NACC])
 
 
@@ -1122,13 +1126,31 @@ def _course_window(s, c, t: float, dt: float, ax: float, ay: float, az: float, v
     s[S_CW_FIX_T] = t
 
 
+def _bias_sigma(s, c, t: float) -> float:
+    """How well the gated filter knows the gyro bias (1 sigma per axis, rad/s), for the velocity observer's
+    start. After a rest, the bias is the mean gyro over it: the sample noise measured there over the samples
+    averaged (the rest time, at most the bias's averaging time ``bias_rest_tau_s``), plus the bias random walk
+    ``gyro_bias_walk_rad_s_sqrt_s`` since the rest ended; never more than a third of ``bias_limit_rad_s``, which
+    is all it knows without a rest (a vehicle that starts in flight)."""
+    prior = c.bias_limit_rad_s / 3.0
+    if s[S_NOISE_T] <= 0.0:
+        return prior
+    averaged = min(s[S_NOISE_T], c.bias_rest_tau_s)
+    var = 0.5 * s[S_NGYR] * s[S_NOISE_DT] / averaged
+    var += c.gyro_bias_walk_rad_s_sqrt_s * c.gyro_bias_walk_rad_s_sqrt_s * max(t - s[S_REST_LAST_T], 0.0)
+    return min(math.sqrt(var), prior)
+
+
 def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     """Align ``q_A`` from the closed course window and start the observer. Over the window ``q_A`` takes the
     specific force integrated in I onto ``dv - g T`` (eq. 9): that fixes the attitude up to a turn about that
     vector, and the turn is chosen so that the vehicle flies without sideslip: the velocity lies in the body
     x-z plane, nose forward (a wing-borne vehicle in coordinated flight, whatever its angle of attack; see
-    ``COURSE_MIN_SPEED_M_S`` for the wind). Tilt and heading come from the data, not from the gated filter
-    (which in a turn started from the apparent vertical). False when no turn gives zero sideslip."""
+    ``COURSE_MIN_SPEED_M_S`` for the wind). The gated filter's own vertical is the other estimate of the tilt:
+    when the two agree within the window's sigma (a take-off from rest, level flight) the gated filter's, the
+    longer average, is kept and only the heading is taken from the course (turned about the vertical, zero
+    sideslip again); when they do not (a start in a turn, where it began from the apparent vertical) the
+    window's is taken. False when no turn gives zero sideslip."""
     g = c.gravity_m_s2
     en, ee, ed = vn - s[S_CWN], ve - s[S_CWE], vd - s[S_CWD] - g * s[S_CW_T]
     e_norm = math.sqrt(en * en + ee * ee + ed * ed)
@@ -1140,6 +1162,35 @@ def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     sign = 1.0 if s[S_AS] >= 0.0 else -1.0
     wn, we, wd = sign * vn / speed, sign * ve / speed, sign * vd / speed
     aw, axq, ayq, azq = _onto(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_CWX], s[S_CWY], s[S_CWZ], un, ue, ud)
+    # the window's direction is known to two fixes' noise (the vertical's, twice the horizontal, dominating) over
+    # its length: near weightlessness (a push-over) that is the larger term
+    tilt_sigma = max(COURSE_TILT_SIGMA_RAD, 2.0 * SQRT2 * c.gnss_vel_sigma_m_s / e_norm)
+    # the gated filter's vertical against the window's: the angle between the two attitudes' plumb lines
+    pw, px, py, pz = multiply(aw, axq, ayq, azq, s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ])  # NED: q_A,w q_A^-1
+    gated_agrees = 2.0 * math.asin(min(1.0, math.sqrt(px * px + py * py))) < tilt_sigma
+    if gated_agrees:
+        aw, axq, ayq, azq = s[S_AW], s[S_AX], s[S_AY], s[S_AZ]
+        un, ue, ud = 0.0, 0.0, 1.0
+    qa = _no_sideslip_turn(s, aw, axq, ayq, azq, un, ue, ud, wn, we, wd)
+    if qa[0] > 1.5:
+        return False
+    _restart_from(s, c, qa[0], qa[1], qa[2], qa[3])  # the gated filter too, as after a TRIAD alignment
+    s[S_PLIN] = 0.0
+    qw, qx, qy, qz = renormalize(*multiply(qa[0], qa[1], qa[2], qa[3], s[S_IW], s[S_IX], s[S_IY], s[S_IZ]))
+    _set_q(s, S_QW, qw, qx, qy, qz)
+    wt = s[S_CW_T]
+    start_sigma = O_START_TILT_SIGMA_RAD if gated_agrees else min(tilt_sigma, 0.5)
+    obs_start(s, S_OBS, c, t, qw, qx, qy, qz, s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd, start_sigma,
+              0.5 * c.gnss_max_latency_s, (vn - s[S_CWN]) / wt, (ve - s[S_CWE]) / wt, (vd - s[S_CWD]) / wt,
+              _bias_sigma(s, c, t))
+    s[S_HEAD_KNOWN] = 1.0
+    return True
+
+
+def _no_sideslip_turn(s, aw: float, axq: float, ayq: float, azq: float, un: float, ue: float, ud: float,
+                      wn: float, we: float, wd: float):
+    """``q_A`` turned about the unit vector ``u`` (NED) so that the velocity direction ``w`` lies in the body x-z
+    plane with the nose forward; the first element is 2.0 when no turn does that."""
     bw, bx, by, bz = multiply(aw, axq, ayq, azq, s[S_IW], s[S_IX], s[S_IY], s[S_IZ])
     y0n, y0e, y0d = rotate_body_to_earth(bw, bx, by, bz, 0.0, 1.0, 0.0)
     x0n, x0e, x0d = rotate_body_to_earth(bw, bx, by, bz, 1.0, 0.0, 0.0)
@@ -1152,7 +1203,7 @@ def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     c_c = uy * uw
     r_ab = math.sqrt(a_c * a_c + b_c * b_c)
     if r_ab < 0.2 or abs(c_c) > r_ab:
-        return False
+        return 2.0, 0.0, 0.0, 0.0
     base = math.atan2(b_c, a_c)
     spread = math.acos(-c_c / r_ab)
     jn, je, jd, _ = _unit_cross(un, ue, ud, x0n, x0e, x0d)  # u x x0
@@ -1169,19 +1220,7 @@ def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
             phi = cand
     h = 0.5 * phi
     sh = math.sin(h)
-    qa = renormalize(*multiply(math.cos(h), un * sh, ue * sh, ud * sh, aw, axq, ayq, azq))
-    _restart_from(s, c, qa[0], qa[1], qa[2], qa[3])  # the gated filter too, as after a TRIAD alignment
-    s[S_PLIN] = 0.0
-    qw, qx, qy, qz = renormalize(*multiply(qa[0], qa[1], qa[2], qa[3], s[S_IW], s[S_IX], s[S_IY], s[S_IZ]))
-    _set_q(s, S_QW, qw, qx, qy, qz)
-    wt = s[S_CW_T]
-    # the window's direction is known to two fixes' noise (the vertical's, twice the horizontal, dominating) over
-    # its length: near weightlessness (a push-over) that is the larger term
-    tilt_sigma = max(COURSE_TILT_SIGMA_RAD, 2.0 * SQRT2 * c.gnss_vel_sigma_m_s / e_norm)
-    obs_start(s, S_OBS, c, t, qw, qx, qy, qz, s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd, min(tilt_sigma, 0.5),
-              0.5 * c.gnss_max_latency_s, (vn - s[S_CWN]) / wt, (ve - s[S_CWE]) / wt, (vd - s[S_CWD]) / wt)
-    s[S_HEAD_KNOWN] = 1.0
-    return True
+    return renormalize(*multiply(math.cos(h), un * sh, ue * sh, ud * sh, aw, axq, ayq, azq))
 
 
 def _onto(aw: float, ax: float, ay: float, az: float, mx: float, my: float, mz: float, un: float, ue: float,
@@ -1222,7 +1261,7 @@ def _observer_step(s, c, t: float, dt: float, gx: float, gy: float, gz: float, a
     elif fix and c.heading_min_dv_m_s > 0.0:
         if s[S_HEAD_KNOWN] > 0.5 and s[S_HEAD_CONF] > 0.5:
             obs_start(s, b, c, t, s[S_QW], s[S_QX], s[S_QY], s[S_QZ], s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd,
-                      O_START_TILT_SIGMA_RAD, 0.5 * c.gnss_max_latency_s, 0.0, 0.0, 0.0)
+                      O_START_TILT_SIGMA_RAD, 0.5 * c.gnss_max_latency_s, 0.0, 0.0, 0.0, _bias_sigma(s, c, t))
     return _observer_output(s, status)
 
 

@@ -88,11 +88,12 @@ def obs_stop(s, b: int) -> None:
 
 def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float, bx: float, by: float,
               bz: float, vn: float, ve: float, vd: float, tilt_sigma_rad: float, latency_s: float, an: float,
-              ae: float, ad: float) -> None:
+              ae: float, ad: float, bias_sigma_rad_s: float) -> None:
     """Start from the given attitude and bias, a latency of ``latency_s`` (the prior: half
     ``gnss_max_latency_s``, sigma the same) and the fix's velocity carried forward by that latency with the
     acceleration ``a`` (NED, m/s^2; the fix measured ``latency_s`` ago), roll and pitch known to
-    ``tilt_sigma_rad``; the velocity's sigma is the fix's noise plus ``|a|`` times the latency's sigma."""
+    ``tilt_sigma_rad``, the gyro bias to ``bias_sigma_rad_s`` (per axis); the velocity's sigma is the fix's
+    noise plus ``|a|`` times the latency's sigma."""
     s[b + O_L] = latency_s
     s[b + O_ACTIVE] = 1.0
     s[b + O_QW] = qw
@@ -117,7 +118,7 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
         s[d + i * (N_ERR + 1)] = tilt_sigma_rad * tilt_sigma_rad
         s[d + (3 + i) * (N_ERR + 1)] = (c.gnss_vel_sigma_m_s ** 2
                                         + (an * an + ae * ae + ad * ad) * (0.5 * c.gnss_max_latency_s) ** 2)
-        s[d + (6 + i) * (N_ERR + 1)] = (c.bias_limit_rad_s / 3.0) ** 2  # the limit as three sigma
+        s[d + (6 + i) * (N_ERR + 1)] = bias_sigma_rad_s * bias_sigma_rad_s
     s[d + 2 * (N_ERR + 1)] = O_START_YAW_SIGMA_RAD * O_START_YAW_SIGMA_RAD
     s[d + 9 * (N_ERR + 1)] = (0.5 * c.gnss_max_latency_s) ** 2
 

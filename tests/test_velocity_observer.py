@@ -105,3 +105,23 @@ def test_a_rotorcraft_tlog_gives_no_airspeed_aiding():
     assert any("rotorcraft" in n for n in log.counts.notes)
     plane = read_log(shared_data_file("ardupilot_sitl/arduplane_sitl_turns_short.tlog"))
     assert plane.imu.airspeed_m_s is not None
+
+
+def test_the_observer_starts_with_the_gyro_bias_known_as_well_as_the_rest_measured_it():
+    """After a rest the bias is the mean gyro over it: its sigma is the rest's sample noise over the samples
+    averaged, plus the bias walk since; without a rest, a third of the bias limit (the ArduPlane SITL take-off:
+    0.64 -> 0.44 deg tilt RMSE once the observer no longer started with 0.67 deg/s of bias doubt)."""
+    p = FilterParams()
+    c = coefficients(p)
+    s = initial_state_vector(p)
+    assert K._bias_sigma(s, c, 100.0) == pytest.approx(p.bias_limit_rad_s / 3.0)
+    sigma = 0.002  # rad/s per sample and axis
+    s[K.S_NGYR] = 2.0 * sigma ** 2  # two axes
+    s[K.S_NOISE_DT] = 0.005
+    s[K.S_NOISE_T] = 4.0
+    s[K.S_REST_LAST_T] = 50.0
+    expected_rest = sigma * math.sqrt(0.005 / min(4.0, p.bias_rest_tau_s))
+    assert K._bias_sigma(s, c, 50.0) == pytest.approx(expected_rest)
+    later = math.sqrt(expected_rest ** 2 + p.gyro_bias_walk_rad_s_sqrt_s ** 2 * 400.0)
+    assert K._bias_sigma(s, c, 450.0) == pytest.approx(later)
+    assert K._bias_sigma(s, c, 1e9) == pytest.approx(p.bias_limit_rad_s / 3.0)  # never more than without a rest

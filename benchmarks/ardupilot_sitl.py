@@ -21,6 +21,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 
 from gyrovert.estimator import FilterParams, estimate, estimate_offline, metrics  # noqa: E402
+from gyrovert.mavlink_bridge.live.decode import with_velocity_source  # noqa: E402
 from gyrovert.mavlink_bridge.logs import read_log  # noqa: E402
 from gyrovert.sim.bench.references import UnavailableError, run_reference  # noqa: E402
 from gyrovert.sim.bench.sitl_truth import read_sitl_truth  # noqa: E402
@@ -33,10 +34,11 @@ WINDOWS_S = (5.0, 10.0)
 def _estimates(log) -> dict:
     imu = log.imu
     aid = {"vel_ned_m_s": imu.vel_ned_m_s, "airspeed_m_s": imu.airspeed_m_s}
+    params = with_velocity_source(FilterParams(), log.velocity_max_latency_s)  # as gyrovert replay does
     out = {
-        "gyrovert aided": lambda: estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, FilterParams(), **aid).q,
-        "gyrovert aided --offline": lambda: estimate_offline(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2,
-                                                             FilterParams(), **aid).q,
+        "gyrovert aided": lambda: estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, params, **aid).q,
+        "gyrovert aided --offline": lambda: estimate_offline(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, params,
+                                                             **aid).q,
         "gyrovert unaided": lambda: estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, FilterParams()).q,
     }
     for name in ("vqf", "fusion"):

@@ -26,7 +26,8 @@ def coefficients(params: FilterParams) -> K.Coefficients:
     derived = {"tau_s": params.resolved_tau_s, "tau_min_s": params.effective_tau_min_s,
                "adaptive_tau": params.adaptive_tau, "noise_known": params.noise_known,
                "observer_gyro_noise_rad_sqrt_s": params.observer_gyro_noise_rad_sqrt_s,
-               "observer_accel_noise_m_s_sqrt_s": params.observer_accel_noise_m_s_sqrt_s}
+               "observer_accel_noise_m_s_sqrt_s": params.observer_accel_noise_m_s_sqrt_s,
+               "gnss_max_latency_s": params.resolved_gnss_max_latency_s}
     values = {}
     for name in K.Coefficients._fields:
         value = derived[name] if name in derived else getattr(params, name)

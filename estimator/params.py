@@ -23,12 +23,15 @@ _POSITIVE = (
     "gate_rate_threshold_rad_s", "gate_norm_threshold_m_s2", "gate_resume_angle_rad", "startup_tau_s",
     "aiding_timeout_s", "aiding_accel_tau_s",
     "heading_aiding_tau_s", "heading_window_s", "heading_aiding_ref_accel_m_s2", "turn_min_rate_rad_s",
-    "turn_consistency", "gnss_max_latency_s", "gnss_vel_sigma_m_s", "gnss_innovation_gate"
+    "turn_consistency", "gnss_vel_sigma_m_s", "gnss_innovation_gate"
 )
 _NON_NEGATIVE = (
     "min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s",
     "heading_min_dv_m_s", "turn_min_duration_s", "imu_scale_error", "gyro_bias_walk_rad_s_sqrt_s"
 )
+
+DEFAULT_GNSS_MAX_LATENCY_S = 0.2
+"""A raw GNSS receiver's velocity delay behind the IMU, at most (s): the data sheets' upper end (50-200 ms)."""
 
 OBSERVER_GYRO_NOISE_RAD_SQRT_S = 3e-4
 """The velocity observer's gyro noise density when ``gyro_arw_rad_sqrt_s`` is not given (rad/sqrt(s)):
@@ -217,10 +220,14 @@ class FilterParams:
     """Gated filter: low-pass time constant of the accelerations differentiated from airspeed and
     velocity (s). Default 0.2 s."""
 
-    gnss_max_latency_s: float = 0.2
-    """Gated filter: the longest delay of a GNSS velocity behind the IMU (s), from the receiver's data sheet
-    (50-200 ms is usual). The recovery rule (a heading window the attitude does not explain re-aligns it)
-    allows this times the window's change of acceleration for the shift of a late fix. Default 0.2 s."""
+    gnss_max_latency_s: float | None = None
+    """Gated filter and velocity observer: the longest delay of a GNSS velocity behind the IMU (s); the
+    observer's latency prior is half of it, sigma the same. None: from the source. A raw receiver's velocity
+    (the Python API's arrays, a DataFlash GPS message): 0.2 s, the receivers' data sheets' upper end (50-200 ms
+    is usual). The autopilot's own velocity estimate (GLOBAL_POSITION_INT, PX4's vehicle_local_position: its
+    EKF predicts its output to the current IMU time, the receiver's delay compensated inside): the MAVLink
+    readers and the bridge set 0.02 s, the IMU sample or two it is attached to. The heading recovery rule
+    allows this times the window's change of acceleration for the shift of a late fix. Default None."""
 
     velocity_observer: bool = True
     """Gated filter: with GNSS velocity, fuse it in the velocity-aided observer (an error-state Kalman filter
@@ -259,6 +266,10 @@ class FilterParams:
             raise ValueError(
                 "give both gyro_arw_rad_sqrt_s and accel_vrw_m_s_sqrt_s (eq. 7 needs the two), or neither"
             )
+        if self.gnss_max_latency_s is not None and not (_finite(self.gnss_max_latency_s)
+                                                        and self.gnss_max_latency_s > 0.0):
+            raise ValueError(f"gnss_max_latency_s must be a finite delay > 0 in seconds (or None: from the source), "
+                             f"got {self.gnss_max_latency_s!r}")
         for name in _POSITIVE:
             value = getattr(self, name)
             if not (_finite(value) and value > 0.0):
@@ -307,6 +318,11 @@ class FilterParams:
         if self.noise_known:
             return min(max(self.tau_min_s, self.resolved_tau_s), self.tau_max_s)
         return self.tau_min_s
+
+    @property
+    def resolved_gnss_max_latency_s(self) -> float:
+        """``gnss_max_latency_s``, or a raw receiver's :data:`DEFAULT_GNSS_MAX_LATENCY_S` when not given."""
+        return float(self.gnss_max_latency_s) if self.gnss_max_latency_s is not None else DEFAULT_GNSS_MAX_LATENCY_S
 
     @property
     def resolved_tau_s(self) -> float:

@@ -272,3 +272,18 @@ def test_not_a_log_is_a_clear_error(tmp_path):
     other.write_bytes(b"\x00\x01\x02 hello")
     with pytest.raises(LogFormatError, match="not a log gyrovert reads"):
         detect_format(other)
+
+
+def test_the_velocity_source_sets_the_latency_the_user_did_not(logs):
+    """GLOBAL_POSITION_INT (a tlog) and vehicle_local_position (a ULog; the shipped one has none) are the
+    autopilot's own velocity estimate, at most AUTOPILOT_VELOCITY_MAX_LATENCY_S late; a DataFlash GPS message
+    is the raw receiver's (its latency unknown: the 0.2-s default stays); a value the user gave is never
+    replaced."""
+    from gyrovert.mavlink_bridge.live.decode import AUTOPILOT_VELOCITY_MAX_LATENCY_S, with_velocity_source
+
+    assert logs[TLOG].velocity_max_latency_s == AUTOPILOT_VELOCITY_MAX_LATENCY_S == 0.02
+    assert logs[ULG].imu.vel_ned_m_s is None and logs[ULG].velocity_max_latency_s is None  # no velocity in it
+    assert logs[HEXA].velocity_max_latency_s is None
+    assert with_velocity_source(FilterParams(), logs[TLOG].velocity_max_latency_s).gnss_max_latency_s == 0.02
+    assert with_velocity_source(FilterParams(gnss_max_latency_s=0.15), 0.02).gnss_max_latency_s == 0.15
+    assert with_velocity_source(FilterParams(), None).resolved_gnss_max_latency_s == 0.2

@@ -84,7 +84,8 @@ class Bridge:
     def __init__(self, opts: BridgeOptions, params: FilterParams, signing: SigningPolicy,
                  log: logging.Logger, clock: Callable[[], float] = time.monotonic) -> None:
         self.opts = opts
-        self.params = params
+        # its velocity is GLOBAL_POSITION_INT, the autopilot's own estimate
+        self.params = params = decode.with_velocity_source(params, decode.AUTOPILOT_VELOCITY_MAX_LATENCY_S)
         self.log = log
         self.now = clock
         # "auto": the profile comes with the autopilot's heartbeat (_maybe_lock_autopilot)

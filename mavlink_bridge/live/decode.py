@@ -15,6 +15,7 @@ estimator as gyro-only (an accelerometer of zero norm, see ``FilterParams.min_ac
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -165,6 +166,21 @@ def decode_airspeed(msg) -> float | None:
     """True airspeed in m/s from ``VFR_HUD`` (float m/s), None when not finite or negative."""
     v = float(msg.airspeed)
     return v if math.isfinite(v) and v >= 0.0 else None
+
+
+AUTOPILOT_VELOCITY_MAX_LATENCY_S = 0.02
+"""The longest delay (s) behind the IMU of a velocity that is the autopilot's own estimate (GLOBAL_POSITION_INT,
+PX4's vehicle_local_position): its EKF predicts its output to the current IMU time, the GNSS receiver's delay
+(EK3_GPS_DELAY, EKF2_GPS_DELAY) compensated inside; what is left is the IMU sample or two it is attached to.
+It becomes ``gnss_max_latency_s`` when the user has not given one (:func:`with_velocity_source`)."""
+
+
+def with_velocity_source(params, max_latency_s: float | None):
+    """``params`` with ``gnss_max_latency_s`` from the velocity's source (``max_latency_s``; None: not known,
+    a raw receiver's default stays) unless the user gave it."""
+    if max_latency_s is None or params.gnss_max_latency_s is not None:
+        return params
+    return dataclasses.replace(params, gnss_max_latency_s=max_latency_s)
 
 
 def decode_velocity_ned(msg) -> tuple[float, float, float]:

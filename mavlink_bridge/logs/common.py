@@ -91,6 +91,9 @@ class LogRead:
     """The autopilot's parameters as logged (ArduPilot PARM / PARAM_VALUE), for example ``COMPASS_OFS_X``."""
     position_deg: tuple[float, float, float] | None = None
     """The first GNSS position (latitude, longitude in degrees, altitude in m), for the declination."""
+    velocity_max_latency_s: float | None = None
+    """How late the velocity (``imu.vel_ned_m_s``) is behind the IMU at most, when its source says so (the
+    autopilot's own estimate: ``AUTOPILOT_VELOCITY_MAX_LATENCY_S``); None: a raw receiver's, not known."""
 
     @property
     def duration_s(self) -> float:

@@ -71,6 +71,7 @@ from .velocity_observer import (
     O_QW,
     O_START_TILT_SIGMA_RAD,
     OBS_SIZE,
+    gap_share,
     obs_active,
     obs_fix,
     obs_propagate,
@@ -140,6 +141,7 @@ S_N_USED = _slots("samples_used", 1, "count", "samples used")
 S_N_SKIPPED = _slots("samples_skipped", 1, "count", "samples skipped")
 S_N_RESETS = _slots("resets", 1, "count", "(re-)initialisations")
 S_WX, S_WY, S_WZ = _slots("rates", 3, "rad/s", "bias-corrected body rates of the last step")
+S_PDT = _slots("sample_period", 1, "s", "the IMU's sample period, tracked (velocity_observer.gap_share)")
 # the gated filter's memory
 S_IW, S_IX, S_IY, S_IZ = _slots("q_inertial", 4, "1", "q_I: gyro-integrated attitude, body -> almost-inertial I")
 S_AW, S_AX, S_AY, S_AZ = _slots("q_incline", 4, "1", "q_A: inclination (and heading) correction, I -> NED")
@@ -806,11 +808,14 @@ def _rest_direction_steady(s, c) -> None:
 
 
 def _gyro_path(s, dt: float, gx: float, gy: float, gz: float):
-    """1. ``q_I <- q_I * exp((omega - b) dt / 2)``; returns q_I and the bias-corrected rates."""
+    """1. ``q_I <- q_I * exp((omega - b) dt / 2)``; returns q_I and the bias-corrected rates. Across an IMU gap
+    the rate goes linearly from the previous sample's (``gap_share``), as in the velocity observer."""
     wx = gx - s[S_BX]
     wy = gy - s[S_BY]
     wz = gz - s[S_BZ]
-    dw, dx, dy, dz = rotation_vector_to_quat(wx * dt, wy * dt, wz * dt)
+    k, s[S_PDT] = gap_share(s[S_PDT], dt)
+    dw, dx, dy, dz = rotation_vector_to_quat((wx + k * (s[S_WX] - wx)) * dt, (wy + k * (s[S_WY] - wy)) * dt,
+                                             (wz + k * (s[S_WZ] - wz)) * dt)
     iw, ix, iy, iz = renormalize(*multiply(s[S_IW], s[S_IX], s[S_IY], s[S_IZ], dw, dx, dy, dz))
     _set_q(s, S_IW, iw, ix, iy, iz)
     _set3(s, S_WX, wx, wy, wz)

@@ -123,6 +123,18 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     s[d + 9 * (N_ERR + 1)] = (0.5 * c.gnss_max_latency_s) ** 2
 
 
+def gap_share(pdt: float, dt: float):
+    """A step of ``dt`` after samples ``pdt`` apart (the tracked sample period; 0: none yet): the share ``k`` of
+    the change from the previous sample's rate (and specific force) to this one's to take off this one's for
+    the step, and the period tracked on. A sample carries its rate over its own period; a step longer than
+    1.5 periods (an IMU gap) was not measured for the rest, where the rate is taken to go linearly from the
+    previous sample's to this one's (``k = (1 - pdt / dt) / 2``): across a gap in a roll reversal that is the
+    difference between a few degrees and twenty. A normal step keeps ``k = 0`` (the IMU's own convention). The
+    period follows the steps (slowly across gaps, so a lasting change of rate is learnt)."""
+    k = 0.5 * (1.0 - pdt / dt) if pdt > 0.0 and dt > 1.5 * pdt else 0.0
+    return k, (dt if pdt <= 0.0 else pdt + (0.1 if k == 0.0 else 0.01) * (dt - pdt))
+
+
 def _rotation(qw: float, qx: float, qy: float, qz: float):
     """The rotation matrix of a unit quaternion, row-major."""
     return (1.0 - 2.0 * (qy * qy + qz * qz), 2.0 * (qx * qy - qw * qz), 2.0 * (qx * qz + qw * qy),
@@ -139,12 +151,7 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
     wz = gz - s[b + O_BX + 2]
     if not math.isfinite(s[b + O_PW]):  # the first step after the start: no previous sample
         _set_previous(s, b, wx, wy, wz, ax, ay, az)
-    # a sample carries the rate over its own period; a step longer than that (an IMU gap) was not measured
-    # for the rest, where the rate is taken to go linearly from the previous sample's to this one's: across
-    # a gap in a roll reversal that is the difference between a few degrees and twenty
-    pdt = s[b + O_PDT]  # the sample period, tracked (slowly across gaps, so a lasting change of rate is learnt)
-    k = 0.5 * (1.0 - pdt / dt) if pdt > 0.0 and dt > 1.5 * pdt else 0.0
-    s[b + O_PDT] = dt if pdt <= 0.0 else pdt + (0.1 if k == 0.0 else 0.01) * (dt - pdt)
+    k, s[b + O_PDT] = gap_share(s[b + O_PDT], dt)  # across an IMU gap, the rate and force go linearly
     ow, ox, oy, oz = s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2], s[b + O_QW + 3]
     dw, dx, dy, dz = rotation_vector_to_quat((wx + k * (s[b + O_PW] - wx)) * dt, (wy + k * (s[b + O_PW + 1] - wy)) * dt,
                                              (wz + k * (s[b + O_PW + 2] - wz)) * dt)

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from gyrovert.mavlink_bridge.files.csvio import write_imu_csv
+from gyrovert.mavlink_bridge.live.decode import AUTOPILOT_VELOCITY_MAX_LATENCY_S
 from gyrovert.mavlink_bridge.samples import ImuTable
 from gyrovert.sim.vfc.virtual_fc import synthetic_source
 from tests.support.bridge_harness import ENV, ROOT, BridgeProcess, gyrovert, run_vfc
@@ -49,8 +50,11 @@ def test_demo_loop_scores_within_10_percent_of_offline_replay(tmp_path):
     assert bridge.alive
     assert bridge.stop(__import__("signal").SIGINT) == 0  # clean shutdown on Ctrl-C
 
-    replay = subprocess.run(gyrovert("replay", str(imu), "--reference", str(truth), "--json"), capture_output=True,
-                            text=True, env=ENV, cwd=ROOT, check=True)
+    # the bridge got the velocity as GLOBAL_POSITION_INT, the autopilot's own estimate (at most 0.02 s late);
+    # a CSV does not say where its velocity came from: the replay is told the same
+    replay = subprocess.run(gyrovert("replay", str(imu), "--reference", str(truth), "--json",
+                                     "--gnss-max-latency-s", str(AUTOPILOT_VELOCITY_MAX_LATENCY_S)),
+                            capture_output=True, text=True, env=ENV, cwd=ROOT, check=True)
     offline = json.loads(replay.stdout)["score"]["gyrovert"]["inclination_rmse_deg"]
     live = report["gyrovert_mavlink"]["inclination_rmse_deg"]
     assert report["attitude_received"] > 0.95 * report["imu_sent"]

@@ -1153,9 +1153,9 @@ def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     x-z plane, nose forward (a wing-borne vehicle in coordinated flight, whatever its angle of attack; see
     ``COURSE_MIN_SPEED_M_S`` for the wind). The gated filter's own vertical is the other estimate of the tilt:
     when the two agree within the window's sigma (a take-off from rest, level flight) the gated filter's, the
-    longer average, is kept and only the heading is taken from the course (turned about the vertical, zero
-    sideslip again); when they do not (a start in a turn, where it began from the apparent vertical) the
-    window's is taken. False when no turn gives zero sideslip."""
+    longer average, is kept, known to about their difference, and only the heading is taken from the course
+    (turned about the vertical, zero sideslip again); when they do not (a start in a turn, where it began from
+    the apparent vertical) the window's is taken. False when no turn gives zero sideslip."""
     g = c.gravity_m_s2
     en, ee, ed = vn - s[S_CWN], ve - s[S_CWE], vd - s[S_CWD] - g * s[S_CW_T]
     e_norm = math.sqrt(en * en + ee * ee + ed * ed)
@@ -1172,7 +1172,8 @@ def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     tilt_sigma = max(COURSE_TILT_SIGMA_RAD, 2.0 * SQRT2 * c.gnss_vel_sigma_m_s / e_norm)
     # the gated filter's vertical against the window's: the angle between the two attitudes' plumb lines
     pw, px, py, pz = multiply(aw, axq, ayq, azq, s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ])  # NED: q_A,w q_A^-1
-    gated_agrees = 2.0 * math.asin(min(1.0, math.sqrt(px * px + py * py))) < tilt_sigma
+    tilt_diff = 2.0 * math.asin(min(1.0, math.sqrt(px * px + py * py)))
+    gated_agrees = tilt_diff < tilt_sigma
     if gated_agrees:
         aw, axq, ayq, azq = s[S_AW], s[S_AX], s[S_AY], s[S_AZ]
         un, ue, ud = 0.0, 0.0, 1.0
@@ -1184,7 +1185,8 @@ def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     qw, qx, qy, qz = renormalize(*multiply(qa[0], qa[1], qa[2], qa[3], s[S_IW], s[S_IX], s[S_IY], s[S_IZ]))
     _set_q(s, S_QW, qw, qx, qy, qz)
     wt = s[S_CW_T]
-    start_sigma = O_START_TILT_SIGMA_RAD if gated_agrees else min(tilt_sigma, 0.5)
+    # agreeing, the gated tilt is known to about the difference (never better than a confirmed alignment's)
+    start_sigma = max(O_START_TILT_SIGMA_RAD, tilt_diff) if gated_agrees else min(tilt_sigma, 0.5)
     obs_start(s, S_OBS, c, t, qw, qx, qy, qz, s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd, start_sigma,
               0.5 * c.gnss_max_latency_s, (vn - s[S_CWN]) / wt, (ve - s[S_CWE]) / wt, (vd - s[S_CWD]) / wt,
               _bias_sigma(s, c, t))

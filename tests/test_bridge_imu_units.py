@@ -55,8 +55,8 @@ def _send_counts(port: int, accel_scale: float, gyro_scale: float) -> None:
     for i in range(len(t)):
         msg = mavlink.MAVLink_raw_imu_message(int(1_000_000 + t[i] * 1e6), *a_counts[i], *g_counts[i], 0, 0, 0)
         sock.sendto(pack(mav, msg), dest)
-        if i % 50 == 49:
-            time.sleep(0.01)
+        if i % 50 == 49:  # 2000 samples/s, 10x real time: a loaded 2-core machine's pure-Python bridge keeps up
+            time.sleep(0.025)  # (at 5000/s, 3350 of 5600 arrived in one fresh-clone CI run: UDP drops, no fault)
             if i % 1000 == 999:
                 sock.sendto(pack(mav, mavlink.MAVLink_heartbeat_message(2, mavlink.MAV_AUTOPILOT_GENERIC, 0, 0, 4,
                                                                         3)), dest)

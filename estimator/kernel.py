@@ -920,14 +920,10 @@ def _vertical_of(s, lx: float, ly: float, lz: float):
     return ux, uy, uz, un, _tilt_angle(math.sqrt(ux * ux + uy * uy), -uz)
 
 
-def _norm_test(s, c, dt: float, lx: float, ly: float, lz: float, turn: bool, iw: float, ix: float, iy: float,
-               iz: float, ax: float, ay: float, az: float) -> None:
-    """The gate's norm test: the mean over ``gate_window_s`` of ``| |m| - g |``, ``m`` the specific force in I
-    averaged over ``NORM_MEAN_S`` (vibration averages out of ``m``, a manoeuvre does not; in I, rotation does
-    not shrink it). Compensated by the aiding when there is some; in a steady turn the accelerometer itself
-    (the turn's vertical has the norm g by construction)."""
-    if turn:
-        lx, ly, lz = rotate_body_to_earth(iw, ix, iy, iz, ax, ay, az)
+def _norm_test(s, c, dt: float, lx: float, ly: float, lz: float) -> None:
+    """The gate's norm test: the mean over ``gate_window_s`` of ``| |m| - g |``, ``m`` the specific force ``l``
+    in I averaged over ``NORM_MEAN_S`` (vibration averages out of ``m``, a manoeuvre does not; in I, rotation
+    does not shrink it)."""
     km = dt / (NORM_MEAN_S + dt)
     s[S_MX] += km * (lx - s[S_MX])
     s[S_MY] += km * (ly - s[S_MY])
@@ -967,9 +963,7 @@ def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: fl
         else:
             gated = (math.sqrt(s[S_CRX] * s[S_CRX] + s[S_CRY] * s[S_CRY]) > c.gate_rate_threshold_rad_s
                      or s[S_NERR] > c.gate_norm_threshold_m_s2)
-    if gated and s[S_GATED] < 0.5:
-        s[S_GATED_T] = 0.0
-    if not gated:
+    if not gated:  # (so a gate that closes starts counting from 0)
         s[S_GATED_T] = 0.0
         if s[S_GATED] > 0.5:
             s[S_CRX] = 0.0
@@ -1072,8 +1066,12 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
 
     f_norm = math.sqrt(lx * lx + ly * ly + lz * lz)
     turn = (status & ST_TURN) != 0
-    if accel_ok:
-        _norm_test(s, c, dt_lp, lx, ly, lz, turn, iw, ix, iy, iz, ax, ay, az)
+    if accel_ok:  # the compensated specific force; in a steady turn the accelerometer itself (the turn's
+        # vertical has the norm g by construction)
+        if turn:
+            _norm_test(s, c, dt_lp, *rotate_body_to_earth(iw, ix, iy, iz, ax, ay, az))
+        else:
+            _norm_test(s, c, dt_lp, lx, ly, lz)
     if not ((accel_ok or velocity_aided) and f_norm > c.min_accel_norm_m_s2):
         return _gyro_only(s, c, qw, qx, qy, qz, dt, at_rest, status | ST_ACCEL_UNUSABLE)
 
@@ -1171,7 +1169,7 @@ def _align_on_course(s, c, t: float, vn: float, ve: float, vd: float) -> bool:
     # its length: near weightlessness (a push-over) that is the larger term
     tilt_sigma = max(COURSE_TILT_SIGMA_RAD, 2.0 * SQRT2 * c.gnss_vel_sigma_m_s / e_norm)
     # the gated filter's vertical against the window's: the angle between the two attitudes' plumb lines
-    pw, px, py, pz = multiply(aw, axq, ayq, azq, s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ])  # NED: q_A,w q_A^-1
+    _, px, py, _ = multiply(aw, axq, ayq, azq, s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ])  # NED: q_A,w q_A^-1
     tilt_diff = 2.0 * math.asin(min(1.0, math.sqrt(px * px + py * py)))
     gated_agrees = tilt_diff < tilt_sigma
     if gated_agrees:

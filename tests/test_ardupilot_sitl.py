@@ -14,14 +14,19 @@ from gyrovert.sim.bench.sitl_truth import read_sitl_truth
 from tests.support.paths import shared_data_file
 
 
-def _tilt_rmse_max(path, offline: bool):
+def _replayed(path, offline: bool):
+    """(IMU times, gyrovert's estimate, the truth) of a SITL tlog, estimated as ``gyrovert replay`` does."""
     log = read_log(path)
-    truth = read_sitl_truth(path)
     t = log.imu.t_s
     run = estimate_offline if offline else estimate
     params = with_velocity_source(FilterParams(), log.velocity_max_latency_s)  # as gyrovert replay does
     est = run(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, airspeed_m_s=log.imu.airspeed_m_s,
               vel_ned_m_s=log.imu.vel_ned_m_s)
+    return t, est, read_sitl_truth(path)
+
+
+def _tilt_rmse_max(path, offline: bool):
+    t, est, truth = _replayed(path, offline)
     ok = (truth.t_s >= t[0] + 5.0) & (truth.t_s <= t[-1])
     i = np.clip(np.searchsorted(t, truth.t_s[ok]), 0, len(t) - 1)
     assert np.allclose(t[i], truth.t_s[ok]), "every truth pair should fall on an IMU sample of its burst"
@@ -44,13 +49,7 @@ def test_sitl_tilt_against_the_simulators_truth(name, offline, rmse_limit, max_l
 def test_arduplane_online_at_or_below_ekf3_on_the_same_samples():
     """Issue 13's SITL target: online, from 10 s (after EKF3's own initialisation), gyrovert's tilt RMSE against
     SIM_STATE at or below EKF3's on the same pairs. Measured 0.397 against 0.423 deg."""
-    path = shared_data_file("ardupilot_sitl/arduplane_sitl_turns_short.tlog")
-    log = read_log(path)
-    truth = read_sitl_truth(path)
-    t = log.imu.t_s
-    params = with_velocity_source(FilterParams(), log.velocity_max_latency_s)
-    est = estimate(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, airspeed_m_s=log.imu.airspeed_m_s,
-                   vel_ned_m_s=log.imu.vel_ned_m_s)
+    t, est, truth = _replayed(shared_data_file("ardupilot_sitl/arduplane_sitl_turns_short.tlog"), offline=False)
     ok = (truth.t_s >= t[0] + 10.0) & np.isfinite(truth.q_ekf[:, 0])
     i = np.searchsorted(t, truth.t_s[ok])
     ours = metrics.rmse(np.degrees(metrics.inclination_error_rad(est.q[i], truth.q_true[ok])))

@@ -16,6 +16,7 @@ from .params import FilterParams
 from .quaternion import conjugate_array, multiply_array, rotate_array, to_euler_array
 from .types import FilterState
 from .velocity_observer import O_ACTIVE, O_L
+from .yaw_gsf import G_ACTIVE
 
 __all__ = ["Estimate", "estimate", "estimate_offline"]
 
@@ -176,6 +177,7 @@ def _time_reversed(state: FilterState, t_start_s: float) -> FilterState | None:
     for i in (K.S_JX, K.S_JY, K.S_JZ, K.S_J_T, K.S_HWX, K.S_HWY, K.S_HWZ, K.S_HWN, K.S_HWE, K.S_HW_T):
         s[i] = 0.0
     s[K.S_AS_T] = s[K.S_GV_T] = t_start_s  # the last aiding samples are those of the first backward sample
+    s[K.S_GSF + G_ACTIVE] = 0.0  # and the Gaussian sum of yaws (its velocities run forwards)
     s[K.S_OBS + O_ACTIVE] = 0.0  # the observer restarts (its velocity and buffer run forwards); its latency is kept
     return FilterState(q=state.q, gyro_bias_rad_s=tuple(-b for b in state.gyro_bias_rad_s), t_last_s=t_start_s,
                        initialised=True, memory=tuple(s[m:]))

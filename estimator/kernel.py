@@ -78,6 +78,7 @@ from .velocity_observer import (
     obs_start,
     obs_stop,
 )
+from .yaw_gsf import GSF_SIZE, GSF_YAW_SIGMA_OK_RAD, gsf_active, gsf_fix, gsf_start, gsf_stop, gsf_yaw
 
 # Status bits as module constants (plain ints, so a compiler sees them as constants).
 ST_INITIALISED = Status.INITIALISED
@@ -96,6 +97,10 @@ ST_TURN = Status.STEADY_TURN
 ST_OBSERVER = Status.VELOCITY_OBSERVER
 
 SQRT2 = math.sqrt(2.0)
+CHI3_999 = 4.03  # the 99.9 % point of the length of a 3-D standard Gaussian
+RAYLEIGH_999 = 3.72  # and of a 2-D one
+SKIP_NOISE_SIGMAS = 2.0  # heading unknown: a window's horizontal dv is an acceleration above this many sigmas
+SQRT6 = math.sqrt(6.0)
 COURSE_WINDOW_S = 1.0
 """The course alignment's window: long enough that the GNSS noise leaves about 2.5 deg of tilt at 1 g
 (sqrt(2) x 0.3 m/s over 1 s), short against a manoeuvre."""
@@ -195,6 +200,7 @@ S_NGYR, S_NACC, S_NOISE_T = _slots("rest_noise", 3, "(rad/s)^2, (m/s^2)^2, s",
                                    "at rest: mean square gyro and accel x, y deviation from their means; rest time")
 S_REST_LAST_T = _slots("rest_last_t", 1, "s", "time of the last sample at rest (valid once rest_noise's time > 0)")
 S_NOISE_DT = _slots("rest_noise_dt", 1, "s", "at rest: mean sample period")
+S_GSF = _slots("gsf", GSF_SIZE, "mixed", "heading from GNSS velocity, no heading yet (estimator/yaw_gsf.py: G_*)").start
 S_OBS = _slots("observer", OBS_SIZE, "mixed", "velocity observer (estimator/velocity_observer.py: O_* offsets)").start
 N_STATE = STATE_LAYOUT[-1][1] + STATE_LAYOUT[-1][2]
 
@@ -491,7 +497,11 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     s[S_HWD] += dvd
     s[S_HW_T] += dt_j
     limit = c.heading_min_dv_m_s
-    skip = s[S_HEAD_KNOWN] < 0.5 and s[S_HWN] * s[S_HWN] + s[S_HWE] * s[S_HWE] > limit * limit / 9.0
+    # a horizontal change the GNSS noise explains is none: the window's dv has sqrt(2) sigma_v of noise per axis,
+    # and twice that is the test (a Rayleigh false alarm of 14 %: a skip costs gyro time, a missed acceleration
+    # tilts the filter; three times was tried and missed the F450's dashes, 0.61 -> 0.99 deg)
+    moved = max(limit / 3.0, SKIP_NOISE_SIGMAS * SQRT2 * c.gnss_vel_sigma_m_s)
+    skip = s[S_HEAD_KNOWN] < 0.5 and s[S_HWN] * s[S_HWN] + s[S_HWE] * s[S_HWE] > moved * moved
     if s[S_HW_T] < c.heading_window_s:
         return skip
     mx, my, mz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_HWX], s[S_HWY], s[S_HWZ])
@@ -519,8 +529,12 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     if s[S_HEAD_KNOWN] < 0.5:
         s[S_HEAD_CONF] = 0.0
     unknown = s[S_HEAD_KNOWN] < 0.5
-    alone = big and _consistent_after_yaw(mx, my, mz, ex, ey, ez, dpsi, limit)
-    found, dpsi_triad = _align_from_windows(s, c, not (unknown and alone))  # moves this window on
+    # the Gaussian sum owns a never-aligned heading while the tilt is right; a window no yaw can match says the
+    # tilt is wrong too, and the pair of windows aligns the whole attitude by TRIAD
+    gsf_owns = _gsf_owns_heading(s, c) and _consistent_after_yaw(mx, my, mz, ex, ey, ez, dpsi,
+                                                                   _window_tolerance(c))
+    alone = big and _consistent_after_yaw(mx, my, mz, ex, ey, ez, dpsi, limit) and not gsf_owns
+    found, dpsi_triad = _align_from_windows(s, c, not (unknown and alone) and not gsf_owns)  # moves window on
     if found and unknown:
         s[S_HEAD_KNOWN] = 1.0
         return False
@@ -623,6 +637,14 @@ def _restart_from(s, c, aw: float, ax: float, ay: float, az: float) -> None:
         s[i] = 0.0
 
 
+def _triad_dv_limit(c) -> float:
+    """How much two heading windows' velocity changes must differ for a TRIAD: ``heading_min_dv_m_s``, and at
+    least what the GNSS noise alone gives one time in a thousand. Consecutive windows differ by
+    ``v2 - 2 v1 + v0``, ``sqrt(6) sigma_v`` of noise per horizontal axis; its length exceeds 3.72 of that with
+    probability 1e-3 (Rayleigh)."""
+    return max(c.heading_min_dv_m_s, RAYLEIGH_999 * SQRT6 * c.gnss_vel_sigma_m_s)
+
+
 def _align_from_windows(s, c, allowed: bool):
     """2c. Attitude from two heading windows. Over each window ``q_A`` takes the specific force integrated in
     I onto ``dv - g T`` in NED, exactly; two windows whose accelerations differ give the whole of ``q_A``,
@@ -645,7 +667,8 @@ def _align_from_windows(s, c, allowed: bool):
         # each direction is known to about heading_min_dv_m_s / |r| (rad): the angle between the two windows
         # must stand above that of the shorter one (a near-weightless window has almost no direction)
         r_min = min(math.sqrt(pn * pn + pe * pe + pd * pd), math.sqrt(rn * rn + re * re + rd * rd))
-        if r_min > c.heading_min_dv_m_s and sin_ab > norms * c.heading_min_dv_m_s / r_min and sin_m > 0.0:
+        limit = _triad_dv_limit(c)
+        if r_min > limit and sin_ab > norms * limit / r_min and sin_m > 0.0:
             found = True
             aw, ax, ay, az = _triad(pn + rn, pe + re, pd + rd, rn, re, rd,
                                     s[S_PMX] + mx, s[S_PMY] + my, s[S_PMZ] + mz, mx, my, mz)
@@ -837,6 +860,7 @@ def _velocity_interval(s, c, vn: float, ve: float, vd: float):
     dt_j = s[S_J_T]
     dvn = vn - s[S_GVN]
     dve = ve - s[S_GVE]
+    _gsf_heading(s, c, dt_j, vn, ve)
     skip = _heading_from_velocity(s, c, dt_j, dvn, dve, vd - s[S_GVD])
     if s[S_HEAD_KNOWN] < 0.5:
         # Heading not known yet: the horizontal velocity change cannot be placed in our frame, so only the
@@ -845,6 +869,57 @@ def _velocity_interval(s, c, vn: float, ve: float, vd: float):
         dve = 0.0
     dvx, dvy, dvz = rotate_body_to_earth(s[S_AW], -s[S_AX], -s[S_AY], -s[S_AZ], dvn, dve, vd - s[S_GVD])
     return skip, (s[S_JX] - dvx) / dt_j, (s[S_JY] - dvy) / dt_j, (s[S_JZ] - dvz) / dt_j
+
+
+def _gsf_owns_heading(s, c) -> bool:
+    """Without airspeed (a multicopter: no course to start from) a heading never aligned comes from the
+    Gaussian sum (estimator/yaw_gsf.py), not from one pair of heading windows."""
+    return c.heading_min_dv_m_s > 0.0 and s[S_AS_N] < 0.5 and abs(s[S_HEAD_KNOWN]) < 0.5
+
+
+def _gsf_heading(s, c, dt_j: float, vn: float, ve: float) -> None:
+    """2b'. While the heading has never been aligned (and no airspeed gives a course), every fix goes into the
+    Gaussian sum of yaw hypotheses; once its composite yaw is known to ``GSF_YAW_SIGMA_OK_RAD``, ``q_A`` is
+    turned by it and the heading is known and confirmed (the velocity observer starts at the next fix)."""
+    if not _gsf_owns_heading(s, c):
+        gsf_stop(s, S_GSF)
+        return
+    if not gsf_active(s, S_GSF):
+        gsf_start(s, S_GSF, vn, ve, c.gnss_vel_sigma_m_s)
+        return
+    mn, me, _md = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_JX], s[S_JY], s[S_JZ])
+    gsf_fix(s, S_GSF, c, mn, me, dt_j, vn, ve)
+    psi, var = gsf_yaw(s, S_GSF)
+    if var < GSF_YAW_SIGMA_OK_RAD * GSF_YAW_SIGMA_OK_RAD and _windows_agree(s, c, psi):
+        half = 0.5 * psi
+        _set_q(s, S_AW, *renormalize(*multiply(math.cos(half), 0.0, 0.0, math.sin(half),
+                                               s[S_AW], s[S_AX], s[S_AY], s[S_AZ])))
+        s[S_HEAD_KNOWN] = 1.0
+        s[S_HEAD_CONF] = 1.0
+        gsf_stop(s, S_GSF)
+
+
+def _window_tolerance(c) -> float:
+    """How far a heading window's specific force may miss its ``dv - g T`` and still agree: ``heading_min_dv_m_s``,
+    and at least what the GNSS noise alone gives one time in a thousand (``dv`` has ``sqrt(2) sigma_v`` per axis;
+    the 99.9 % point of a 3-D Gaussian's length is 4.03 sigma)."""
+    return max(c.heading_min_dv_m_s, CHI3_999 * SQRT2 * c.gnss_vel_sigma_m_s)
+
+
+def _windows_agree(s, c, psi: float) -> bool:
+    """Whether each of the last two heading windows, its specific force seen through ``q_A`` turned by ``psi``,
+    matches its ``dv - g T`` within ``heading_min_dv_m_s``. The Gaussian sum assumes the gated tilt is right; a
+    start in a manoeuvre (the accelerometer's vertical 20 deg off in a circle) gives it a wrong one, and two
+    windows whose accelerations differ show it (one alone does not: a rotation about its own vector)."""
+    if s[S_PW_T] < c.heading_window_s or s[S_HW_T] < 0.5 * c.heading_window_s:
+        return False
+    limit = _window_tolerance(c)
+    px, py, pz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_PMX], s[S_PMY], s[S_PMZ])
+    if not _consistent_after_yaw(px, py, pz, s[S_PRN], s[S_PRE], s[S_PRD], psi, limit):
+        return False
+    mx, my, mz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_HWX], s[S_HWY], s[S_HWZ])
+    return _consistent_after_yaw(mx, my, mz, s[S_HWN], s[S_HWE], s[S_HWD] - c.gravity_m_s2 * s[S_HW_T], psi,
+                                 limit)
 
 
 def _take_fix(s, t: float, vn: float, ve: float, vd: float) -> None:
@@ -920,11 +995,20 @@ def _vertical_of(s, lx: float, ly: float, lz: float):
     return ux, uy, uz, un, _tilt_angle(math.sqrt(ux * ux + uy * uy), -uz)
 
 
-def _norm_test(s, c, dt: float, lx: float, ly: float, lz: float) -> None:
+def _aided_norm_mean_s(c) -> float:
+    """Velocity-aided, the norm test's mean runs over the interval means ``(J - dv) / T``: each carries the
+    GNSS velocity noise differenced, ``sqrt(2) sigma_v / T`` (2 m/s^2 at 5 Hz and 0.3 m/s), which would hold the
+    gate closed in a hover. Their mean over ``T_m`` telescopes to ``(v - mean v) / T_m``, noise about
+    ``sigma_v / T_m``: ``T_m`` is chosen so that this is a quarter of ``gate_norm_threshold_m_s2`` (its mean
+    absolute value, 0.8 of that, stays under the recovery rule's half of the threshold)."""
+    return max(NORM_MEAN_S, 4.0 * c.gnss_vel_sigma_m_s / c.gate_norm_threshold_m_s2)
+
+
+def _norm_test(s, c, dt: float, lx: float, ly: float, lz: float, mean_s: float = NORM_MEAN_S) -> None:
     """The gate's norm test: the mean over ``gate_window_s`` of ``| |m| - g |``, ``m`` the specific force ``l``
     in I averaged over ``NORM_MEAN_S`` (vibration averages out of ``m``, a manoeuvre does not; in I, rotation
     does not shrink it)."""
-    km = dt / (NORM_MEAN_S + dt)
+    km = dt / (mean_s + dt)
     s[S_MX] += km * (lx - s[S_MX])
     s[S_MY] += km * (ly - s[S_MY])
     s[S_MZ] += km * (lz - s[S_MZ])
@@ -1070,6 +1154,8 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
         # vertical has the norm g by construction)
         if turn:
             _norm_test(s, c, dt_lp, *rotate_body_to_earth(iw, ix, iy, iz, ax, ay, az))
+        elif velocity_aided:
+            _norm_test(s, c, dt_lp, lx, ly, lz, _aided_norm_mean_s(c))
         else:
             _norm_test(s, c, dt_lp, lx, ly, lz)
     if not ((accel_ok or velocity_aided) and f_norm > c.min_accel_norm_m_s2):

@@ -237,9 +237,10 @@ class FilterParams:
     one). Default True."""
 
     gnss_vel_sigma_m_s: float = 0.3
-    """Velocity observer: 1-sigma noise of a GNSS horizontal velocity in flight (m/s; vertical twice that).
-    Default 0.3 m/s: a u-blox M8/M9 reports 0.05-0.2 static and more in flight; ArduPilot's EKF3 uses the same
-    0.3 (EK3_VELNE_M_NSE)."""
+    """Velocity observer, yaw Gaussian sum and the gated filter's velocity tests: 1-sigma noise of a GNSS
+    horizontal velocity in flight (m/s; vertical twice that). The heading windows' and the aided norm test's
+    thresholds stand above the noise it implies. Default 0.3 m/s: a u-blox M8/M9 reports 0.05-0.2 static and
+    more in flight; ArduPilot's EKF3 uses the same 0.3 (EK3_VELNE_M_NSE)."""
 
     imu_scale_error: float = 0.01
     """Velocity observer: scale-factor plus misalignment uncertainty of the calibrated IMU (fraction). The

@@ -1,0 +1,85 @@
+"""The Gaussian sum of yaw hypotheses (estimator/yaw_gsf.py): it finds a heading from small accelerations, it
+does not claim one from GNSS noise, and a hover no longer aligns its heading on that noise."""
+
+import math
+
+import numpy as np
+
+from gyrovert.estimator import FilterParams, estimate, metrics
+from gyrovert.estimator import kernel as K
+from gyrovert.estimator import yaw_gsf as G
+from gyrovert.estimator.complementary import coefficients
+from gyrovert.estimator.types import Status
+
+FIX_DT_S = 0.2  # 5 Hz
+SIGMA_V = 0.2  # m/s, the fixes' noise
+
+
+def _run_gsf(accel_ne_m_s2: np.ndarray, yaw_offset_rad: float, seed: int):
+    """Feed the sum one interval per row of true horizontal acceleration; the filter's frame is turned by
+    ``-yaw_offset_rad`` from the truth (what the sum must find), and each fix carries SIGMA_V of noise."""
+    rng = np.random.default_rng(seed)
+    c = coefficients(FilterParams(gnss_max_latency_s=0.02))
+    s = [0.0] * G.GSF_SIZE
+    v = np.zeros(2)
+    G.gsf_start(s, 0, *(v + rng.normal(0.0, SIGMA_V, 2)), c.gnss_vel_sigma_m_s)
+    cy, sy = math.cos(-yaw_offset_rad), math.sin(-yaw_offset_rad)
+    variances = []
+    for a in accel_ne_m_s2:
+        m = a * FIX_DT_S  # the interval's specific force, seen in the filter's (turned) frame
+        mn, me = cy * m[0] - sy * m[1], sy * m[0] + cy * m[1]
+        v = v + a * FIX_DT_S
+        z = v + rng.normal(0.0, SIGMA_V, 2)
+        G.gsf_fix(s, 0, c, mn, me, FIX_DT_S, z[0], z[1])
+        variances.append(G.gsf_yaw(s, 0)[1])
+    return G.gsf_yaw(s, 0), np.array(variances)
+
+
+def _gusts(n: int, sigma_m_s2: float, seed: int) -> np.ndarray:
+    """Horizontal accelerations of a multicopter holding position in gusts: correlated over about a second."""
+    rng = np.random.default_rng(seed)
+    a = np.zeros((n, 2))
+    for k in range(1, n):
+        a[k] = 0.8 * a[k - 1] + rng.normal(0.0, sigma_m_s2 * 0.6, 2)
+    return a
+
+
+def test_small_accelerations_add_up_to_the_heading():
+    for offset_deg, seed in ((70.0, 1), (-150.0, 2), (5.0, 3)):
+        (psi, var), _ = _run_gsf(_gusts(300, 1.5, seed), math.radians(offset_deg), seed)
+        err = math.degrees(math.atan2(math.sin(psi - math.radians(offset_deg)),
+                                      math.cos(psi - math.radians(offset_deg))))
+        assert var < G.GSF_YAW_SIGMA_OK_RAD ** 2, (offset_deg, math.degrees(math.sqrt(var)))
+        assert abs(err) < 10.0, (offset_deg, err)
+
+
+def test_noise_alone_claims_no_heading():
+    (_psi, _var), variances = _run_gsf(np.zeros((600, 2)), math.radians(40.0), 4)  # two minutes, no motion
+    assert np.all(variances > G.GSF_YAW_SIGMA_OK_RAD ** 2)
+
+
+def _noisy_hover(duration_s: float = 60.0, rate_hz: float = 200.0, seed: int = 5):
+    """Level, still, yaw 0: the IMU with noise, GNSS velocity at 5 Hz with 0.2 m/s of noise (the filter assumes
+    0.3), no airspeed."""
+    rng = np.random.default_rng(seed)
+    n = int(duration_s * rate_hz)
+    t = np.arange(n) / rate_hz
+    gyro = rng.normal(0.0, 0.0017 * math.sqrt(rate_hz), (n, 3)) + np.array([0.002, -0.003, 0.001])
+    accel = np.array([0.0, 0.0, -9.80665]) + rng.normal(0.0, 0.05 * math.sqrt(rate_hz / 200.0), (n, 3))
+    vel = np.full((n, 3), np.nan)
+    every = int(rate_hz * FIX_DT_S)
+    vel[::every] = rng.normal(0.0, 0.2, (len(vel[::every]), 3))
+    q_true = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+    return t, gyro, accel, vel, q_true
+
+
+def test_a_hover_in_gnss_noise_aligns_no_heading_and_keeps_its_tilt():
+    # before the sum, a pair of heading windows differing by 1 m/s of noise aligned the heading (and the tilt with
+    # it) on nothing, in every one of these hovers, and the tilt went 1.5-5.2 deg off
+    for seed in range(5, 10):
+        t, gyro, accel, vel, q_true = _noisy_hover(seed=seed)
+        est = estimate(t, gyro, accel, FilterParams(), vel_ned_m_s=vel)
+        assert est.final_state.memory[K.S_HEAD_KNOWN - K.S_IW] == 0.0, seed
+        assert not np.any(est.status & Status.VELOCITY_OBSERVER), seed
+        err = np.degrees(metrics.inclination_error_rad(est.q, q_true))
+        assert err[t > 5.0].max() < 1.5, (seed, err[t > 5.0].max())

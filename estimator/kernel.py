@@ -497,10 +497,14 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     s[S_HWD] += dvd
     s[S_HW_T] += dt_j
     limit = c.heading_min_dv_m_s
-    # a horizontal change the GNSS noise explains is none: the window's dv has sqrt(2) sigma_v of noise per axis,
-    # and twice that is the test (a Rayleigh false alarm of 14 %: a skip costs gyro time, a missed acceleration
-    # tilts the filter; three times was tried and missed the F450's dashes, 0.61 -> 0.99 deg)
-    moved = max(limit / 3.0, SKIP_NOISE_SIGMAS * SQRT2 * c.gnss_vel_sigma_m_s)
+    # Without airspeed (no course will align the heading soon: a hover may never) a horizontal change the GNSS
+    # noise explains is none: the window's dv has sqrt(2) sigma_v of noise per axis, and twice that is the
+    # test (a Rayleigh false alarm of 14 %: a skip costs gyro time, a missed acceleration tilts the filter;
+    # three times missed the F450's dashes, 0.61 -> 0.99 deg). With airspeed the course aligns the heading
+    # within a second of 5 m/s, and the floor only let a take-off's acceleration through (0.34 -> 0.47 deg).
+    moved = limit / 3.0
+    if s[S_AS_N] < 0.5:
+        moved = max(moved, SKIP_NOISE_SIGMAS * SQRT2 * c.gnss_vel_sigma_m_s)
     skip = s[S_HEAD_KNOWN] < 0.5 and s[S_HWN] * s[S_HWN] + s[S_HWE] * s[S_HWE] > moved * moved
     if s[S_HW_T] < c.heading_window_s:
         return skip

@@ -641,12 +641,16 @@ def _restart_from(s, c, aw: float, ax: float, ay: float, az: float) -> None:
         s[i] = 0.0
 
 
-def _triad_dv_limit(c) -> float:
-    """How much two heading windows' velocity changes must differ for a TRIAD: ``heading_min_dv_m_s``, and at
-    least what the GNSS noise alone gives one time in a thousand. Consecutive windows differ by
+def _triad_dv_limit(s, c) -> float:
+    """How much two heading windows' velocity changes must differ for a TRIAD: ``heading_min_dv_m_s``; and, for
+    a heading never aligned (the Gaussian sum's case: there is no hurry, and one false alignment is the whole
+    start), at least what the GNSS noise alone gives one time in a thousand. Consecutive windows differ by
     ``v2 - 2 v1 + v0``, ``sqrt(6) sigma_v`` of noise per horizontal axis; its length exceeds 3.72 of that with
-    probability 1e-3 (Rayleigh)."""
-    return max(c.heading_min_dv_m_s, RAYLEIGH_999 * SQRT6 * c.gnss_vel_sigma_m_s)
+    probability 1e-3 (Rayleigh). A heading lost in flight or being corrected keeps the plain limit: the floor
+    there held the 2.9-Hz 40-min tlog off its autopilot (3.80 -> 4.61 deg)."""
+    if abs(s[S_HEAD_KNOWN]) < 0.5:
+        return max(c.heading_min_dv_m_s, RAYLEIGH_999 * SQRT6 * c.gnss_vel_sigma_m_s)
+    return c.heading_min_dv_m_s
 
 
 def _align_from_windows(s, c, allowed: bool):
@@ -671,7 +675,7 @@ def _align_from_windows(s, c, allowed: bool):
         # each direction is known to about heading_min_dv_m_s / |r| (rad): the angle between the two windows
         # must stand above that of the shorter one (a near-weightless window has almost no direction)
         r_min = min(math.sqrt(pn * pn + pe * pe + pd * pd), math.sqrt(rn * rn + re * re + rd * rd))
-        limit = _triad_dv_limit(c)
+        limit = _triad_dv_limit(s, c)
         if r_min > limit and sin_ab > norms * limit / r_min and sin_m > 0.0:
             found = True
             aw, ax, ay, az = _triad(pn + rn, pe + re, pd + rd, rn, re, rd,

@@ -555,14 +555,15 @@ def _heading_from_velocity(s, c, dt_j: float, dvn: float, dve: float, dvd: float
     if s[S_HEAD_KNOWN] < -0.5:  # re-aligned from this window alone: the statistics forget the wrong attitude
         s[S_PLIN] = 0.0
     s[S_HEAD_KNOWN] = 1.0
-    half = 0.5 * dpsi
-    aw, axq, ayq, azq = renormalize(*multiply(math.cos(half), 0.0, 0.0, math.sin(half),
-                                              s[S_AW], s[S_AX], s[S_AY], s[S_AZ]))
-    s[S_AW] = aw
-    s[S_AX] = axq
-    s[S_AY] = ayq
-    s[S_AZ] = azq
+    _turn_a_about_down(s, dpsi)
     return False
+
+
+def _turn_a_about_down(s, dpsi: float) -> None:
+    """``q_A`` turned by ``dpsi`` (rad) about NED z: a heading correction that leaves the tilt as it is."""
+    half = 0.5 * dpsi
+    _set_q(s, S_AW, *renormalize(*multiply(math.cos(half), 0.0, 0.0, math.sin(half),
+                                           s[S_AW], s[S_AX], s[S_AY], s[S_AZ])))
 
 
 def _consistent_after_yaw(mx: float, my: float, mz: float, ex: float, ey: float, ez: float, dpsi: float,
@@ -899,9 +900,7 @@ def _gsf_heading(s, c, dt_j: float, vn: float, ve: float) -> None:
     gsf_fix(s, S_GSF, c, mn, me, dt_j, vn, ve)
     psi, var = gsf_yaw(s, S_GSF)
     if var < GSF_YAW_SIGMA_OK_RAD * GSF_YAW_SIGMA_OK_RAD and _windows_agree(s, c, psi):
-        half = 0.5 * psi
-        _set_q(s, S_AW, *renormalize(*multiply(math.cos(half), 0.0, 0.0, math.sin(half),
-                                               s[S_AW], s[S_AX], s[S_AY], s[S_AZ])))
+        _turn_a_about_down(s, psi)
         s[S_HEAD_KNOWN] = 1.0
         s[S_HEAD_CONF] = 1.0
         gsf_stop(s, S_GSF)
@@ -916,7 +915,7 @@ def _window_tolerance(c) -> float:
 
 def _windows_agree(s, c, psi: float) -> bool:
     """Whether each of the last two heading windows, its specific force seen through ``q_A`` turned by ``psi``,
-    matches its ``dv - g T`` within ``heading_min_dv_m_s``. The Gaussian sum assumes the gated tilt is right; a
+    matches its ``dv - g T`` within :func:`_window_tolerance`. The Gaussian sum assumes the gated tilt is right; a
     start in a manoeuvre (the accelerometer's vertical 20 deg off in a circle) gives it a wrong one, and two
     windows whose accelerations differ show it (one alone does not: a rotation about its own vector)."""
     if s[S_PW_T] < c.heading_window_s or s[S_HW_T] < 0.5 * c.heading_window_s:
@@ -1014,8 +1013,8 @@ def _aided_norm_mean_s(c) -> float:
 
 def _norm_test(s, c, dt: float, lx: float, ly: float, lz: float, mean_s: float = NORM_MEAN_S) -> None:
     """The gate's norm test: the mean over ``gate_window_s`` of ``| |m| - g |``, ``m`` the specific force ``l``
-    in I averaged over ``NORM_MEAN_S`` (vibration averages out of ``m``, a manoeuvre does not; in I, rotation
-    does not shrink it)."""
+    in I averaged over ``mean_s`` (``NORM_MEAN_S``: vibration averages out of ``m``, a manoeuvre does not; in I,
+    rotation does not shrink it; velocity-aided, :func:`_aided_norm_mean_s`)."""
     km = dt / (mean_s + dt)
     s[S_MX] += km * (lx - s[S_MX])
     s[S_MY] += km * (ly - s[S_MY])

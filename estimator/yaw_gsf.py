@@ -14,9 +14,9 @@ the specific force integrated in I, seen in NED through ``q_A`` (``m``, m/s), tu
 velocity: ``v += Rz(psi) m_h`` (gravity has no horizontal part). Noise, all from the sensors' or the gated
 filter's own numbers:
 
-* the horizontal specific force is off by the gated tilt's error: ``g sin(2 deg)`` after an alignment, and
-  up to the apparent horizontal acceleration ``|m_h| / T`` itself while it is not compensated (no heading
-  yet), held over the interval: ``(sigma_a T)^2``;
+* the horizontal specific force is off by the gated tilt's error: ``g sin(2 deg)`` (the velocity observer's start
+  tilt sigma) after an alignment, and up to the apparent horizontal acceleration ``|m_h| / T`` itself while
+  it is not compensated (no heading yet), held over the interval: ``(sigma_a T)^2``;
 * the yaw drifts with the gyro's bias: a third of ``bias_limit_rad_s``, ``(sigma_b T)^2``;
 * a fix has ``gnss_vel_sigma_m_s`` of noise plus its latency's uncertainty (half ``gnss_max_latency_s``)
   times the acceleration.
@@ -28,6 +28,8 @@ Everything is scalar arithmetic on the flat state vector ``s`` from offset ``b``
 from __future__ import annotations
 
 import math
+
+from .velocity_observer import O_START_TILT_SIGMA_RAD
 
 GSF_MODELS = 5
 """Yaw hypotheses, spread evenly over the circle (PX4's and ArduPilot's choice: with a start sigma of half
@@ -42,8 +44,6 @@ GSF_YAW_SIGMA_OK_RAD = math.radians(15.0)
 """The composite yaw sigma under which the heading is taken: the accuracy PX4's and ArduPilot's GSF require
 before they reset an EKF's yaw from it (and inside the velocity observer's 20-deg start sigma). Half of it
 was tried: the heading comes later and the suite's F450 is worse (hover 0.59 -> 0.79 deg)."""
-GSF_TILT_SIGMA_RAD = math.radians(2.0)
-"""The gated tilt's error when nothing accelerates it: the velocity observer's start tilt sigma."""
 """The gated tilt's error when nothing is accelerating it: the observer's start tilt sigma."""
 
 
@@ -79,7 +79,7 @@ def gsf_fix(s, b: int, c, mn: float, me: float, dt_j: float, zn: float, ze: floa
     NED through ``q_A``, over ``dt_j`` s), fuse the fix ``(zn, ze)``, and reweigh the models by the fix's
     likelihood under each."""
     a_h = math.sqrt(mn * mn + me * me) / dt_j
-    sig_a2 = (c.gravity_m_s2 * math.sin(GSF_TILT_SIGMA_RAD)) ** 2 + a_h * a_h
+    sig_a2 = (c.gravity_m_s2 * math.sin(O_START_TILT_SIGMA_RAD)) ** 2 + a_h * a_h
     q_v = sig_a2 * dt_j * dt_j
     q_psi = (c.bias_limit_rad_s / 3.0 * dt_j) ** 2
     r = c.gnss_vel_sigma_m_s ** 2 + (a_h * 0.5 * c.gnss_max_latency_s) ** 2

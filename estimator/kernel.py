@@ -253,6 +253,7 @@ class Coefficients(NamedTuple):
     gnss_vel_sigma_m_s: float
     imu_scale_error: float
     gyro_bias_walk_rad_s_sqrt_s: float
+    gyro_bias_sigma_rad_s: float
     gnss_innovation_gate: float
     observer_gyro_noise_rad_sqrt_s: float
     observer_accel_noise_m_s_sqrt_s: float
@@ -1226,9 +1227,9 @@ def _bias_sigma(s, c, t: float) -> float:
     """How well the gated filter knows the gyro bias (1 sigma per axis, rad/s), for the velocity observer's
     start. After a rest, the bias is the mean gyro over it: the sample noise measured there over the samples
     averaged (the rest time, at most the bias's averaging time ``bias_rest_tau_s``), plus the bias random walk
-    ``gyro_bias_walk_rad_s_sqrt_s`` since the rest ended; never more than a third of ``bias_limit_rad_s``, which
-    is all it knows without a rest (a vehicle that starts in flight)."""
-    prior = c.bias_limit_rad_s / 3.0
+    ``gyro_bias_walk_rad_s_sqrt_s`` since the rest ended; never more than the prior ``gyro_bias_sigma_rad_s``
+    (at most a third of ``bias_limit_rad_s``), which is all it knows without a rest (a start in flight)."""
+    prior = min(c.gyro_bias_sigma_rad_s, c.bias_limit_rad_s / 3.0)
     if s[S_NOISE_T] <= 0.0:
         return prior
     averaged = min(s[S_NOISE_T], c.bias_rest_tau_s)

@@ -27,7 +27,8 @@ _POSITIVE = (
 )
 _NON_NEGATIVE = (
     "min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s",
-    "heading_min_dv_m_s", "turn_min_duration_s", "imu_scale_error", "gyro_bias_walk_rad_s_sqrt_s"
+    "heading_min_dv_m_s", "turn_min_duration_s", "imu_scale_error", "gyro_bias_walk_rad_s_sqrt_s",
+    "gyro_bias_sigma_rad_s"
 )
 
 DEFAULT_GNSS_MAX_LATENCY_S = 0.2
@@ -250,6 +251,12 @@ class FilterParams:
     gyro_bias_walk_rad_s_sqrt_s: float = 3e-5
     """Velocity observer: random walk of the gyro bias (rad/s/sqrt(s)). Default 3e-5: a bias instability of
     5 deg/h (2.4e-5 rad/s) wandering over 1 s to a minute, the MEMS data sheets' range."""
+
+    gyro_bias_sigma_rad_s: float = math.radians(0.2)
+    """Velocity observer: 1-sigma of each gyro bias axis at its start when no rest has measured the bias (a
+    start in flight), rad/s; never more than a third of ``bias_limit_rad_s``. Default 0.2 deg/s: what an
+    autopilot's gyro calibration at boot leaves (temperature drift; the ICM-42688 and BMI088 data sheets
+    give +-0.5 to +-1 deg/s before it), and 1 sigma of an uncalibrated part's typical offset."""
 
     gnss_innovation_gate: float = 5.0
     """Velocity observer: a fix whose normalised innovation exceeds this many sigmas is rejected; none

@@ -17,7 +17,8 @@ filter's own numbers:
 * the horizontal specific force is off by the gated tilt's error: ``g sin(2 deg)`` (the velocity observer's start
   tilt sigma) after an alignment, and up to the apparent horizontal acceleration ``|m_h| / T`` itself while
   it is not compensated (no heading yet), held over the interval: ``(sigma_a T)^2``;
-* the yaw drifts with the gyro's bias: a third of ``bias_limit_rad_s``, ``(sigma_b T)^2``;
+* the yaw drifts with the gyro's bias, known to ``gyro_bias_sigma_rad_s`` before any rest (at most a third of
+  ``bias_limit_rad_s``, as for the velocity observer's start): ``(sigma_b T)^2``;
 * a fix has ``gnss_vel_sigma_m_s`` of noise plus its latency's uncertainty (half ``gnss_max_latency_s``)
   times the acceleration.
 
@@ -81,7 +82,7 @@ def gsf_fix(s, b: int, c, mn: float, me: float, dt_j: float, zn: float, ze: floa
     a_h = math.sqrt(mn * mn + me * me) / dt_j
     sig_a2 = (c.gravity_m_s2 * math.sin(O_START_TILT_SIGMA_RAD)) ** 2 + a_h * a_h
     q_v = sig_a2 * dt_j * dt_j
-    q_psi = (c.bias_limit_rad_s / 3.0 * dt_j) ** 2
+    q_psi = (min(c.gyro_bias_sigma_rad_s, c.bias_limit_rad_s / 3.0) * dt_j) ** 2
     r = c.gnss_vel_sigma_m_s ** 2 + (a_h * 0.5 * c.gnss_max_latency_s) ** 2
     total = 0.0
     for i in range(GSF_MODELS):

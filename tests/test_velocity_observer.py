@@ -109,12 +109,16 @@ def test_a_rotorcraft_tlog_gives_no_airspeed_aiding():
 
 def test_the_observer_starts_with_the_gyro_bias_known_as_well_as_the_rest_measured_it():
     """After a rest the bias is the mean gyro over it: its sigma is the rest's sample noise over the samples
-    averaged, plus the bias walk since; without a rest, a third of the bias limit (the ArduPlane SITL take-off:
-    0.64 -> 0.44 deg tilt RMSE once the observer no longer started with 0.67 deg/s of bias doubt)."""
+    averaged, plus the bias walk since; without a rest, ``gyro_bias_sigma_rad_s`` (what a boot calibration
+    leaves; the ArduPlane SITL take-off: 0.64 -> 0.44 deg tilt RMSE once the observer no longer started with
+    0.67 deg/s of bias doubt after a rest; the suite's starts in flight on target 87.5 -> 94.4 % with 0.2
+    instead of 0.67 deg/s), never more than a third of the bias limit."""
     p = FilterParams()
     c = coefficients(p)
     s = initial_state_vector(p)
-    assert K._bias_sigma(s, c, 100.0) == pytest.approx(p.bias_limit_rad_s / 3.0)
+    assert K._bias_sigma(s, c, 100.0) == pytest.approx(p.gyro_bias_sigma_rad_s)
+    loose = FilterParams(gyro_bias_sigma_rad_s=1.0)
+    assert K._bias_sigma(s, coefficients(loose), 100.0) == pytest.approx(loose.bias_limit_rad_s / 3.0)
     sigma = 0.002  # rad/s per sample and axis
     s[K.S_NGYR] = 2.0 * sigma ** 2  # two axes
     s[K.S_NOISE_DT] = 0.005
@@ -124,4 +128,4 @@ def test_the_observer_starts_with_the_gyro_bias_known_as_well_as_the_rest_measur
     assert K._bias_sigma(s, c, 50.0) == pytest.approx(expected_rest)
     later = math.sqrt(expected_rest ** 2 + p.gyro_bias_walk_rad_s_sqrt_s ** 2 * 400.0)
     assert K._bias_sigma(s, c, 450.0) == pytest.approx(later)
-    assert K._bias_sigma(s, c, 1e9) == pytest.approx(p.bias_limit_rad_s / 3.0)  # never more than without a rest
+    assert K._bias_sigma(s, c, 1e9) == pytest.approx(p.gyro_bias_sigma_rad_s)  # never more than without a rest

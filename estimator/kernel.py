@@ -446,6 +446,18 @@ def _plain_update(s, c, dt: float, gx: float, gy: float, gz: float, ax: float, a
     return status
 
 
+def _velocity_hold_s(s, c) -> float:
+    """How long the gated filter's velocity interval runs on when fixes stop. Before the heading was ever known
+    the gated filter is the only attitude there is, and a GNSS dropout is coasted through on the gyro, the
+    interval's integral running on, for up to ``hold_gap_s`` (as the velocity observer does): the first fix
+    after it closes one long interval, whose ``dv - g T`` is gravity as exactly as a short one's, where the
+    raw accelerometer would take in whatever the vehicle was doing (a multicopter's dash: F450/dash/2 1.29 ->
+    0.95 deg). Afterwards the observer coasts, and the gated filter's interval ends after ``aiding_timeout_s``
+    (on a 2.9-Hz telemetry IMU, which the gyro cannot follow, the accelerometer holds the attitude better:
+    the 40-min tlog 3.80 -> 5.84 deg with the coast there too)."""
+    return c.hold_gap_s if s[S_HEAD_KNOWN] == 0.0 else c.aiding_timeout_s
+
+
 def _note_airspeed(s, c, t: float, airspeed: float) -> None:
     """Take in a new airspeed sample: hold the value, low-pass its time derivative."""
     if math.isfinite(airspeed):
@@ -1131,7 +1143,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     # 2. aiding: remove the known kinematic acceleration from the specific force
     _note_airspeed(s, c, t, airspeed)
     new_fix = math.isfinite(vn) and math.isfinite(ve) and math.isfinite(vd)
-    velocity_aided = s[S_GV_N] > 0.5 and t - s[S_GV_T] <= c.aiding_timeout_s
+    velocity_aided = s[S_GV_N] > 0.5 and t - s[S_GV_T] <= _velocity_hold_s(s, c)
     dt_lp = dt  # the step of the low-pass (and of everything after it)
     skip = False
     if velocity_aided:

@@ -90,7 +90,9 @@ class FilterParams:
     the tilt is re-initialised from the accelerometer (less the airspeed's ``omega x v``, when known) if its
     norm says it is gravity alone (within ``gate_norm_threshold_m_s2``), and held otherwise: in a turn one
     sample points to the apparent vertical. After a longer gap it is always re-initialised; the heading is
-    kept. Set it equal to ``max_gap_s`` to re-initialise after every gap. Default 5 s."""
+    kept. Set it equal to ``max_gap_s`` to re-initialise after every gap. It is also the longest GNSS dropout
+    coasted through on the gyro: by the velocity observer, and by the gated filter's velocity interval before
+    the heading is first known. Default 5 s."""
 
     min_accel_norm_m_s2: float = 0.5
     """Below this specific-force norm in m/s^2 (free fall, a dead sensor) the accelerometer has
@@ -181,7 +183,10 @@ class FilterParams:
     convergence at start-up), s. Default 0.2 s."""
 
     aiding_timeout_s: float = 1.0
-    """Gated filter: airspeed or velocity older than this (s) is no longer used. Default 1 s."""
+    """Gated filter: airspeed older than this (s) is no longer used, nor velocity for the rest and motion tests;
+    before the heading is first known the velocity interval runs on through a GNSS dropout up to
+    ``hold_gap_s``, on the gyro. Velocity observer: none of its fixes accepted for this long stops it.
+    Default 1 s."""
 
     turn_vertical: bool = True
     """Gated filter, unaided: in a steady coordinated turn take the vertical from the rotation axis (which

@@ -4,6 +4,7 @@ does not claim one from GNSS noise, and a hover no longer aligns its heading on 
 import math
 
 import numpy as np
+import pytest
 
 from gyrovert.estimator import FilterParams, estimate, metrics
 from gyrovert.estimator import kernel as K
@@ -83,3 +84,26 @@ def test_a_hover_in_gnss_noise_aligns_no_heading_and_keeps_its_tilt():
         assert not np.any(est.status & Status.VELOCITY_OBSERVER), seed
         err = np.degrees(metrics.inclination_error_rad(est.q, q_true))
         assert err[t > 5.0].max() < 1.5, (seed, err[t > 5.0].max())
+
+
+def test_a_gnss_dropout_before_the_heading_is_known_is_coasted_on_the_gyro():
+    """The suite's F450/dash/2 (JSBSim's F450, BMI088-class IMU): the first dash accelerates to 11 m/s by 10 s,
+    GNSS drops out 10.1-12.0 s, and the heading is not known yet (the Gaussian sum does not converge while the
+    acceleration is not compensated). With the raw accelerometer taken after the 1-s aiding timeout, the tilt
+    took in the end of the dash's acceleration: 3.2 deg over 12-15 s. Coasting on the gyro through the dropout,
+    the velocity interval closed by the first fix after it: 1.37 deg at most (measured)."""
+    pytest.importorskip("jsbsim")
+    from gyrovert.sim.bench import suite as S
+
+    spec = next(r for r in S.run_list("full", "all") if r.run_id == "F450/dash/2")
+    imu_name, overrides, sensors = S.drawn_conditions(spec, {})
+    assert sensors.gnss_dropouts and abs(sensors.gnss_dropouts[0][0] - 10.1) < 0.1, "the drawn dropout moved"
+    flight, streams = S.fly_and_measure(spec, imu_name, overrides, sensors)
+    imu = streams.imu
+    est = estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, FilterParams(), airspeed_m_s=streams.airspeed_m_s,
+                   vel_ned_m_s=streams.vel_ned_m_s)
+    err = np.degrees(metrics.inclination_error_rad(est.q, flight.q[imu.kept]))
+    t = imu.t_s - imu.t_s[0]
+    during = (t >= 11.0) & (t < 15.0)
+    assert not ((est.status[during] & Status.VELOCITY_OBSERVER) > 0).any(), "the heading should still be unknown"
+    assert err[during].max() < 2.0, f"tilt {err[during].max():.2f} deg after the dropout (3.2 without the coast)"

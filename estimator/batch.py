@@ -15,7 +15,7 @@ from .heading import HeadingEstimate, HeadingParams, estimate_heading
 from .params import FilterParams
 from .quaternion import conjugate_array, multiply_array, rotate_array, to_euler_array
 from .types import FilterState
-from .velocity_observer import O_ACTIVE, O_L
+from .velocity_observer import O_L, obs_stop
 from .yaw_gsf import G_ACTIVE
 
 __all__ = ["Estimate", "estimate", "estimate_offline"]
@@ -178,7 +178,8 @@ def _time_reversed(state: FilterState, t_start_s: float) -> FilterState | None:
         s[i] = 0.0
     s[K.S_AS_T] = s[K.S_GV_T] = t_start_s  # the last aiding samples are those of the first backward sample
     s[K.S_GSF + G_ACTIVE] = 0.0  # and the Gaussian sum of yaws (its velocities run forwards)
-    s[K.S_OBS + O_ACTIVE] = 0.0  # the observer restarts (its velocity and buffer run forwards); its latency is kept
+    obs_stop(s, K.S_OBS)  # the observer restarts (its velocity and buffer run forwards); its latency and the
+    # accelerometer bias (the sensor's, the same backwards) are kept
     return FilterState(q=state.q, gyro_bias_rad_s=tuple(-b for b in state.gyro_bias_rad_s), t_last_s=t_start_s,
                        initialised=True, memory=tuple(s[m:]))
 

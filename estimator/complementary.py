@@ -27,7 +27,8 @@ def coefficients(params: FilterParams) -> K.Coefficients:
                "adaptive_tau": params.adaptive_tau, "noise_known": params.noise_known,
                "observer_gyro_noise_rad_sqrt_s": params.observer_gyro_noise_rad_sqrt_s,
                "observer_accel_noise_m_s_sqrt_s": params.observer_accel_noise_m_s_sqrt_s,
-               "gnss_max_latency_s": params.resolved_gnss_max_latency_s}
+               "gnss_max_latency_s": params.resolved_gnss_max_latency_s,
+               "accel_bias_sigma_m_s2": params.resolved_accel_bias_sigma_m_s2}
     values = {}
     for name in K.Coefficients._fields:
         value = derived[name] if name in derived else getattr(params, name)

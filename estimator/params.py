@@ -28,11 +28,14 @@ _POSITIVE = (
 _NON_NEGATIVE = (
     "min_accel_norm_m_s2", "adapt_gain_s", "rest_min_duration_s", "bias_motion_tau_s",
     "heading_min_dv_m_s", "turn_min_duration_s", "imu_scale_error", "gyro_bias_walk_rad_s_sqrt_s",
-    "gyro_bias_sigma_rad_s"
+    "gyro_bias_sigma_rad_s", "accel_bias_walk_m_s2_sqrt_s"
 )
 
 DEFAULT_GNSS_MAX_LATENCY_S = 0.2
 """A raw GNSS receiver's velocity delay behind the IMU, at most (s): the data sheets' upper end (50-200 ms)."""
+DEFAULT_ACCEL_BIAS_SIGMA_M_S2 = 0.1
+"""The velocity observer's accelerometer-bias prior with a raw receiver's velocity (m/s^2): 10 mg, see
+``FilterParams.accel_bias_sigma_m_s2``."""
 
 OBSERVER_GYRO_NOISE_RAD_SQRT_S = 3e-4
 """The velocity observer's gyro noise density when ``gyro_arw_rad_sqrt_s`` is not given (rad/sqrt(s)):
@@ -237,7 +240,8 @@ class FilterParams:
 
     velocity_observer: bool = True
     """Gated filter: with GNSS velocity, fuse it in the velocity-aided observer (an error-state Kalman filter
-    on attitude, velocity, gyro bias and GNSS latency: estimator/velocity_observer.py, theory sec. 6) once the
+    on attitude, velocity, gyro bias, GNSS latency and accelerometer bias: estimator/velocity_observer.py,
+    theory sec. 6) once the
     heading is aligned; False keeps the gated filter's own velocity aiding alone. Needs
     ``heading_min_dv_m_s > 0`` (an observer started on an unknown heading would linearise about a wrong
     one). Default True."""
@@ -257,11 +261,28 @@ class FilterParams:
     """Velocity observer: random walk of the gyro bias (rad/s/sqrt(s)). Default 3e-5: a bias instability of
     5 deg/h (2.4e-5 rad/s) wandering over 1 s to a minute, the MEMS data sheets' range."""
 
-    gyro_bias_sigma_rad_s: float = math.radians(0.2)
+    gyro_bias_sigma_rad_s: float = math.radians(0.3)
     """Velocity observer: 1-sigma of each gyro bias axis at its start when no rest has measured the bias (a
-    start in flight), rad/s; never more than a third of ``bias_limit_rad_s``. Default 0.2 deg/s: what an
-    autopilot's gyro calibration at boot leaves (temperature drift; the ICM-42688 and BMI088 data sheets
-    give +-0.5 to +-1 deg/s before it), and 1 sigma of an uncalibrated part's typical offset."""
+    start in flight), rad/s; never more than a third of ``bias_limit_rad_s``. Default 0.3 deg/s: one sigma of
+    an uncalibrated MEMS part's offset (ICM-42688 +-0.5 deg/s, BMI088 +-1 deg/s before calibration), six of
+    what an autopilot's calibration at boot leaves (temperature drift, about 0.05). The filter cannot know
+    which it is given; a third of the 2-deg/s bias limit (the previous prior) let the bias swing on GNSS noise
+    for the first 10-20 s of a start in flight."""
+
+    accel_bias_sigma_m_s2: float | None = None
+    """Velocity observer: 1-sigma prior of each accelerometer bias axis (m/s^2); 0 keeps the bias out of the
+    observer; the estimate is bounded at 4 sigma. None: from the velocity's source. A raw receiver's velocity
+    (the Python API's arrays, a DataFlash GPS message): 0.1 (10 mg; a consumer MEMS part's offset is +-20 mg
+    before calibration and a few mg after, ICM-42688 and BMI088 data sheets; PX4's EKF2_ABIAS_INIT is 0.2).
+    The autopilot's own velocity estimate (GLOBAL_POSITION_INT, vehicle_local_position): 0, set by the
+    MAVLink readers and the bridge, because that velocity was integrated with the autopilot's own attitude,
+    and a bias fitted to it learns the autopilot's tilt error (ArduPlane SITL: 0.397 -> 0.487 deg with it).
+    Default None."""
+
+    accel_bias_walk_m_s2_sqrt_s: float = 1e-4
+    """Velocity observer: random walk of the accelerometer bias (m/s^2/sqrt(s)). Default 1e-4: a bias
+    instability of 50 ug (5e-4 m/s^2, the data sheets' class) wandering over tens of seconds; PX4's
+    EKF2_ACC_B_NOISE (3e-3 m/s^3 per 10-ms step) is 3e-4."""
 
     gnss_innovation_gate: float = 5.0
     """Velocity observer: a fix whose normalised innovation exceeds this many sigmas is rejected; none
@@ -279,6 +300,10 @@ class FilterParams:
             raise ValueError(
                 "give both gyro_arw_rad_sqrt_s and accel_vrw_m_s_sqrt_s (eq. 7 needs the two), or neither"
             )
+        if self.accel_bias_sigma_m_s2 is not None and not (_finite(self.accel_bias_sigma_m_s2)
+                                                           and self.accel_bias_sigma_m_s2 >= 0.0):
+            raise ValueError(f"accel_bias_sigma_m_s2 must be a finite bias sigma >= 0 in m/s^2 (or None: from the "
+                             f"source), got {self.accel_bias_sigma_m_s2!r}")
         if self.gnss_max_latency_s is not None and not (_finite(self.gnss_max_latency_s)
                                                         and self.gnss_max_latency_s > 0.0):
             raise ValueError(f"gnss_max_latency_s must be a finite delay > 0 in seconds (or None: from the source), "
@@ -336,6 +361,12 @@ class FilterParams:
     def resolved_gnss_max_latency_s(self) -> float:
         """``gnss_max_latency_s``, or a raw receiver's :data:`DEFAULT_GNSS_MAX_LATENCY_S` when not given."""
         return float(self.gnss_max_latency_s) if self.gnss_max_latency_s is not None else DEFAULT_GNSS_MAX_LATENCY_S
+
+    @property
+    def resolved_accel_bias_sigma_m_s2(self) -> float:
+        """``accel_bias_sigma_m_s2``, or a raw receiver's :data:`DEFAULT_ACCEL_BIAS_SIGMA_M_S2` when not given."""
+        s = self.accel_bias_sigma_m_s2
+        return float(s) if s is not None else DEFAULT_ACCEL_BIAS_SIGMA_M_S2
 
     @property
     def resolved_tau_s(self) -> float:

@@ -1,18 +1,27 @@
-"""The velocity-aided observer: an error-state Kalman filter on attitude, NED velocity, gyro bias and the
-GNSS latency, run beside the gated filter whenever GNSS velocity arrives (theory sec. 6).
+"""The velocity-aided observer: an error-state Kalman filter on attitude, NED velocity, gyro bias, the GNSS
+latency and the accelerometer bias, run beside the gated filter whenever GNSS velocity arrives (theory sec. 6).
 
 Why a second filter: with GNSS velocity, gravity in NED is known as ``dv/dt - f_ned``; fused as a velocity
 measurement it makes the whole attitude observable (heading too, whenever the horizontal acceleration is not
 zero) and the gyro bias an integral state, without any acceleration gate: the "acceleration" is measured,
 not rejected. The gains follow from the noise (the covariance), not from time constants fitted on a trial.
 
-Error state (10): ``dtheta`` (rad, NED, the attitude error on the left: ``R_true = (I + [dtheta x]) R``),
-``dv`` (m/s, NED), ``db`` (rad/s, body FRD gyro bias), ``dL`` (s, GNSS latency). Continuous model:
+Error state (13): ``dtheta`` (rad, NED, the attitude error on the left: ``R_true = (I + [dtheta x]) R``),
+``dv`` (m/s, NED), ``db`` (rad/s, body FRD gyro bias), ``dL`` (s, GNSS latency), ``dba`` (m/s^2, body FRD
+accelerometer bias). Continuous model:
 
 * ``dtheta' = -R db + w_g`` (gyro noise; its density grows with ``imu_scale_error * |omega|``),
-* ``dv' = -[(R f) x] dtheta + w_a`` (accelerometer noise; grows with ``imu_scale_error * (|f| - g)``: the
-  scale error on the 1 g at rest is a constant offset, which no velocity can tell from tilt, not a noise),
-* ``db' = w_b`` (bias random walk), ``dL' = 0``.
+* ``dv' = -[(R f) x] dtheta - R dba + w_a`` (accelerometer noise; grows with ``imu_scale_error * (|f| - g)``:
+  the scale error on the 1 g at rest is a constant offset, which no velocity can tell from tilt, not a noise),
+* ``db' = w_b`` (bias random walk), ``dL' = 0``, ``dba' = w_ba`` (bias random walk).
+
+Why the accelerometer bias is a state (theory sec. 6): held at one attitude, a horizontal bias ``b``
+and a tilt error ``b / g`` give the same velocities, so an observer without it leaves ``b / g`` in its tilt
+(0.2-0.5 deg for a calibrated consumer MEMS part). Once the attitude changes (a turn, a roll reversal) the bias
+turns with the body and the tilt error does not, and the fixes tell them apart; in level flight it keeps
+its prior and the covariance says the tilt is not better than the bias. The estimate is kept when the
+observer stops for lack of fixes and restarts (it is the sensor's, not the alignment's), and dropped when the
+observer stops on rejected fixes (an inconsistent state).
 
 The covariance is propagated every ``O_COV_STEP_S`` (not per sample: the transition over the step is built
 from the integrals of ``R dt`` and ``R f dt``, exact to first order, so the cost does not grow with the IMU
@@ -38,8 +47,8 @@ import math
 
 from .quaternion import multiply, renormalize, rotate_body_to_earth, rotation_vector_to_quat
 
-N_ERR = 10
-"""Error-state size: dtheta (3), dv (3), db (3), dL (1)."""
+N_ERR = 13
+"""Error-state size: dtheta (3), dv (3), db (3), dL (1), dba (3)."""
 O_ACTIVE = 0
 O_QW = 1  # attitude body FRD -> NED (4)
 O_VN = 5  # velocity NED (3), m/s
@@ -61,8 +70,10 @@ O_RB_T = 36
 O_PW = 37  # the previous sample's body rate (3, rad/s) and specific force (3, m/s^2); the sample period (s)
 O_PF = 40
 O_PDT = 43
-O_P = 44  # covariance (10 x 10, row-major)
-O_A = O_P + N_ERR * N_ERR  # scratch: Phi P (10 x 10), then P H^T (10 x 3) and the gain (10 x 3)
+O_BA = 44  # accelerometer bias (3), m/s^2, body FRD; kept across a restart
+O_BA_VAR = 47  # its variances (3) when the observer stopped, (m/s^2)^2; 0: never estimated (the prior)
+O_P = 50  # covariance (13 x 13, row-major)
+O_A = O_P + N_ERR * N_ERR  # scratch: Phi P (13 x 13), then P H^T (13 x 3) and the gain (13 x 3)
 O_E = O_A + N_ERR * N_ERR  # scratch: the transition's blocks E_tb, E_vt, E_vb (3 x 3 each)
 O_H = O_E + 27  # scratch: H's dtheta block (3 x 3) and its dL column (3)
 O_RB = O_H + 12  # ring buffer: RB_N entries of (t, Cn, Ce, Cd)
@@ -83,7 +94,18 @@ def obs_active(s, b: int) -> bool:
 
 
 def obs_stop(s, b: int) -> None:
+    """Stop; the accelerometer bias's variances are kept for the next start."""
+    if obs_active(s, b):
+        for i in range(3):
+            s[b + O_BA_VAR + i] = s[b + O_P + (10 + i) * (N_ERR + 1)]
     s[b + O_ACTIVE] = 0.0
+
+
+def _forget_accel_bias(s, b: int) -> None:
+    """Back to the prior: zero bias, variances from ``accel_bias_sigma_m_s2`` at the next start."""
+    for i in range(3):
+        s[b + O_BA + i] = 0.0
+        s[b + O_BA_VAR + i] = 0.0
 
 
 def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float, bx: float, by: float,
@@ -93,7 +115,11 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     ``gnss_max_latency_s``, sigma the same) and the fix's velocity carried forward by that latency with the
     acceleration ``a`` (NED, m/s^2; the fix measured ``latency_s`` ago), roll and pitch known to
     ``tilt_sigma_rad``, the gyro bias to ``bias_sigma_rad_s`` (per axis); the velocity's sigma is the fix's
-    noise plus ``|a|`` times the latency's sigma."""
+    noise plus ``|a|`` times the latency's sigma. The accelerometer bias goes on from where it was, known as
+    well as when the observer stopped (the prior ``accel_bias_sigma_m_s2`` at the first start)."""
+    prior_ba = c.accel_bias_sigma_m_s2 * c.accel_bias_sigma_m_s2
+    var_ba = (s[b + O_P + 10 * (N_ERR + 1)], s[b + O_P + 11 * (N_ERR + 1)], s[b + O_P + 12 * (N_ERR + 1)]) \
+        if obs_active(s, b) else (s[b + O_BA_VAR], s[b + O_BA_VAR + 1], s[b + O_BA_VAR + 2])
     s[b + O_L] = latency_s
     s[b + O_ACTIVE] = 1.0
     s[b + O_QW] = qw
@@ -106,7 +132,7 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     s[b + O_BX] = bx
     s[b + O_BX + 1] = by
     s[b + O_BX + 2] = bz
-    for i in range(O_CN, O_P):
+    for i in range(O_CN, O_BA):
         s[b + i] = 0.0
     s[b + O_LAST_OK_T] = t
     s[b + O_RB_T] = -math.inf
@@ -119,6 +145,9 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
         s[d + (3 + i) * (N_ERR + 1)] = (c.gnss_vel_sigma_m_s ** 2
                                         + (an * an + ae * ae + ad * ad) * (0.5 * c.gnss_max_latency_s) ** 2)
         s[d + (6 + i) * (N_ERR + 1)] = bias_sigma_rad_s * bias_sigma_rad_s
+        s[d + (10 + i) * (N_ERR + 1)] = min(var_ba[i], prior_ba) if var_ba[i] > 0.0 else prior_ba
+        if prior_ba <= 0.0:
+            s[b + O_BA + i] = 0.0
     s[d + 2 * (N_ERR + 1)] = O_START_YAW_SIGMA_RAD * O_START_YAW_SIGMA_RAD
     s[d + 9 * (N_ERR + 1)] = (0.5 * c.gnss_max_latency_s) ** 2
 
@@ -149,6 +178,9 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
     wx = gx - s[b + O_BX]
     wy = gy - s[b + O_BX + 1]
     wz = gz - s[b + O_BX + 2]
+    ax -= s[b + O_BA]
+    ay -= s[b + O_BA + 1]
+    az -= s[b + O_BA + 2]
     if not math.isfinite(s[b + O_PW]):  # the first step after the start: no previous sample
         _set_previous(s, b, wx, wy, wz, ax, ay, az)
     k, s[b + O_PDT] = gap_share(s[b + O_PDT], dt)  # across an IMU gap, the rate and force go linearly
@@ -260,7 +292,8 @@ def _cumulative_at(s, b: int, t_now: float, td: float):
 
 def _propagate_covariance(s, b: int, c) -> None:
     """``P <- Phi P Phi^T + Q`` over the accumulated step, ``Phi = I + E`` with the blocks
-    ``E_tb = -int R``, ``E_vt = -[int R f x]``, ``E_vb = [int R f x] int R / 2``; then the accumulators restart."""
+    ``E_tb = -int R``, ``E_vt = -[int R f x]``, ``E_vb = [int R f x] int R / 2``, ``E_va = -int R`` (the same
+    numbers as ``E_tb``); then the accumulators restart."""
     it = s[b + O_IT]
     if it <= 0.0:
         return
@@ -282,16 +315,18 @@ def _propagate_covariance(s, b: int, c) -> None:
     q_t = c.observer_gyro_noise_rad_sqrt_s ** 2 * it + k2 * s[b + O_W2]
     q_v = c.observer_accel_noise_m_s_sqrt_s ** 2 * it + k2 * s[b + O_F2]
     q_b = c.gyro_bias_walk_rad_s_sqrt_s ** 2 * it
+    q_ba = c.accel_bias_walk_m_s2_sqrt_s ** 2 * it if c.accel_bias_sigma_m_s2 > 0.0 else 0.0
     for i in range(3):
         s[b + O_P + i * (N_ERR + 1)] += q_t
         s[b + O_P + (3 + i) * (N_ERR + 1)] += q_v
         s[b + O_P + (6 + i) * (N_ERR + 1)] += q_b
+        s[b + O_P + (10 + i) * (N_ERR + 1)] += q_ba
     for i in range(O_IT, O_F2 + 1):
         s[b + i] = 0.0
 
 
 def _phi_p_phi(s, b: int) -> None:
-    """``P <- (I + E) P (I + E)^T`` with E's three 3 x 3 blocks (rows dtheta and dv), in place."""
+    """``P <- (I + E) P (I + E)^T`` with E's blocks (rows dtheta and dv; ``E_va`` is ``E_tb``), in place."""
     p = b + O_P
     a = b + O_A
     e = b + O_E
@@ -304,7 +339,8 @@ def _phi_p_phi(s, b: int) -> None:
             acc_v = 0.0
             for k in range(3):
                 acc_t += s[e + 3 * i + k] * s[p + (6 + k) * n + j]
-                acc_v += s[e + 9 + 3 * i + k] * s[p + k * n + j] + s[e + 18 + 3 * i + k] * s[p + (6 + k) * n + j]
+                acc_v += (s[e + 9 + 3 * i + k] * s[p + k * n + j] + s[e + 18 + 3 * i + k] * s[p + (6 + k) * n + j]
+                          + s[e + 3 * i + k] * s[p + (10 + k) * n + j])
             s[a + i * n + j] += acc_t
             s[a + (3 + i) * n + j] += acc_v
     for i in range(n):  # P = A (I + E)^T: columns 0-2 and 3-5 change
@@ -315,7 +351,8 @@ def _phi_p_phi(s, b: int) -> None:
             acc_v = 0.0
             for k in range(3):
                 acc_t += s[a + i * n + 6 + k] * s[e + 3 * j + k]
-                acc_v += s[a + i * n + k] * s[e + 9 + 3 * j + k] + s[a + i * n + 6 + k] * s[e + 18 + 3 * j + k]
+                acc_v += (s[a + i * n + k] * s[e + 9 + 3 * j + k] + s[a + i * n + 6 + k] * s[e + 18 + 3 * j + k]
+                          + s[a + i * n + 10 + k] * s[e + 3 * j + k])
             s[p + i * n + j] += acc_t
             s[p + i * n + 3 + j] += acc_v
     for i in range(n):  # keep it symmetric
@@ -353,6 +390,7 @@ def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float) -> bool:
         s[b + O_N_REJ] += 1.0
         if t - s[b + O_LAST_OK_T] > c.aiding_timeout_s:
             obs_stop(s, b)
+            _forget_accel_bias(s, b)
         return False
     _apply_gain(s, b, c, inv, yn, ye, yd)
     s[b + O_LAST_OK_T] = t
@@ -380,7 +418,7 @@ def _measurement_rows(s, b: int, c, t: float, td: float, fn: float, fe: float, f
 
 
 def _h_row(s, b: int, r: int, j: int) -> float:
-    """Element (r, j) of the 3 x 10 measurement matrix."""
+    """Element (r, j) of the 3 x 13 measurement matrix (the accelerometer bias acts through the dynamics only)."""
     if j < 3:
         return s[b + O_H + 3 * r + j]
     if j == 3 + r:
@@ -391,7 +429,7 @@ def _h_row(s, b: int, r: int, j: int) -> float:
 
 
 def _innovation_covariance(s, b: int, r_h: float, r_v: float):
-    """``S = H P H^T + R``; ``P H^T`` is left in scratch (10 x 3 at O_A)."""
+    """``S = H P H^T + R``; ``P H^T`` is left in scratch (13 x 3 at O_A)."""
     p = b + O_P
     a = b + O_A
     n = N_ERR
@@ -475,8 +513,11 @@ def _apply_gain(s, b: int, c, inv, yn: float, ye: float, yd: float) -> None:
             s[b + O_VN + i - 3] += d
         elif i < 9:
             s[b + O_BX + i - 6] = _o_clip(s[b + O_BX + i - 6] + d, -c.bias_limit_rad_s, c.bias_limit_rad_s)
-        else:
+        elif i == 9:
             s[b + O_L] = _o_clip(s[b + O_L] + d, 0.0, 1.5 * c.gnss_max_latency_s)
+        else:  # a bias beyond 4 sigma of its prior is not a bias
+            lim = 4.0 * c.accel_bias_sigma_m_s2
+            s[b + O_BA + i - 10] = _o_clip(s[b + O_BA + i - 10] + d, -lim, lim)
     dw, dx_, dy, dz = rotation_vector_to_quat(_gain_times(s, kk, 0, yn, ye, yd), _gain_times(s, kk, 1, yn, ye, yd),
                                               _gain_times(s, kk, 2, yn, ye, yd))
     qw, qx, qy, qz = renormalize(*multiply(dw, dx_, dy, dz, s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2],

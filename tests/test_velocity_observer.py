@@ -27,25 +27,28 @@ def test_covariance_step_is_phi_p_phi_transposed_plus_noise():
     c = coefficients(FilterParams())
     s = [0.0] * K.N_STATE
     b = K.S_OBS
-    a = rng.normal(size=(10, 10))
+    n = V.N_ERR
+    a = rng.normal(size=(n, n))
     p0 = a @ a.T
-    s[b + V.O_P:b + V.O_P + 100] = p0.ravel().tolist()
+    s[b + V.O_P:b + V.O_P + n * n] = p0.ravel().tolist()
     int_r = rng.normal(size=(3, 3)) * 0.02
     int_f = rng.normal(size=3) * 0.2
     s[b + V.O_IT] = 0.02
     s[b + V.O_IR:b + V.O_IR + 9] = int_r.ravel().tolist()
     s[b + V.O_IF:b + V.O_IF + 3] = int_f.tolist()
     V._propagate_covariance(s, b, c)
-    phi = np.eye(10)
+    phi = np.eye(n)
     phi[0:3, 6:9] = -int_r
     phi[3:6, 0:3] = -_skew(int_f)
     phi[3:6, 6:9] = 0.5 * _skew(int_f) @ int_r
+    phi[3:6, 10:13] = -int_r  # the accelerometer bias, rotated into NED
     expected = phi @ p0 @ phi.T
     q_t = c.observer_gyro_noise_rad_sqrt_s ** 2 * 0.02
     q_v = c.observer_accel_noise_m_s_sqrt_s ** 2 * 0.02
     q_b = c.gyro_bias_walk_rad_s_sqrt_s ** 2 * 0.02
-    expected += np.diag([q_t] * 3 + [q_v] * 3 + [q_b] * 3 + [0.0])
-    got = np.array(s[b + V.O_P:b + V.O_P + 100]).reshape(10, 10)
+    q_ba = c.accel_bias_walk_m_s2_sqrt_s ** 2 * 0.02
+    expected += np.diag([q_t] * 3 + [q_v] * 3 + [q_b] * 3 + [0.0] + [q_ba] * 3)
+    got = np.array(s[b + V.O_P:b + V.O_P + n * n]).reshape(n, n)
     np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
     assert s[b + V.O_IT] == 0.0  # the accumulators restart
 
@@ -111,7 +114,7 @@ def test_the_observer_starts_with_the_gyro_bias_known_as_well_as_the_rest_measur
     """After a rest the bias is the mean gyro over it: its sigma is the rest's sample noise over the samples
     averaged, plus the bias walk since; without a rest, ``gyro_bias_sigma_rad_s`` (what a boot calibration
     leaves; the ArduPlane SITL take-off: 0.64 -> 0.44 deg tilt RMSE once the observer no longer started with
-    0.67 deg/s of bias doubt after a rest; the suite's starts in flight on target 87.5 -> 94.4 % with 0.2
+    0.67 deg/s of bias doubt after a rest; the suite's starts in flight on target 87.5 -> 93.5 % with 0.3
     instead of 0.67 deg/s), never more than a third of the bias limit."""
     p = FilterParams()
     c = coefficients(p)
@@ -129,3 +132,49 @@ def test_the_observer_starts_with_the_gyro_bias_known_as_well_as_the_rest_measur
     later = math.sqrt(expected_rest ** 2 + p.gyro_bias_walk_rad_s_sqrt_s ** 2 * 400.0)
     assert K._bias_sigma(s, c, 450.0) == pytest.approx(later)
     assert K._bias_sigma(s, c, 1e9) == pytest.approx(p.gyro_bias_sigma_rad_s)  # never more than without a rest
+
+
+@pytest.mark.parametrize("bias_m_s2", [(0.12, -0.06, 0.05), (-0.08, 0.10, -0.04)])
+def test_an_accelerometer_bias_is_learnt_in_turns_and_kept_out_of_the_tilt(bias_m_s2):
+    """Two minutes of S-turns (386 deg of heading change; a MEMS part's noise, GNSS at 10 Hz 0.1 s late) with a
+    constant accelerometer bias added. Held at one attitude the bias and a tilt of ``b / g`` look alike; the
+    turns rotate the bias with the body and not the tilt error, so the fixes tell them apart. Measured: the
+    estimate within 0.02 m/s^2 per axis, the tilt 0.15 / 0.17 deg RMSE over the last minute against 0.66 / 0.65
+    (the bias's ``b / g``) with the bias left out (``accel_bias_sigma_m_s2=0``)."""
+    src = synthetic_source("turns", duration_s=120.0, seed=0, rate_hz=RATE_HZ, gyro_arw_rad_sqrt_s=2e-4,
+                           accel_vrw_m_s_sqrt_s=2e-3)
+    n = len(src.t_s)
+    vel = np.full((n, 3), np.nan)
+    rng = np.random.default_rng(7)
+    for i in range(0, n - 20, 20):
+        vel[i + 20] = src.vel_ned_m_s[i] + rng.normal(0.0, 0.1, 3)
+    accel = src.accel_m_s2 + np.asarray(bias_m_s2)
+    late = src.t_s - src.t_s[0] > 60.0
+    rmse = {}
+    for sigma in (0.1, 0.0):
+        est = estimate(src.t_s, src.gyro_rad_s, accel, FilterParams(accel_bias_sigma_m_s2=sigma), vel_ned_m_s=vel)
+        err = np.degrees(metrics.inclination_error_rad(est.q, src.q_true))
+        rmse[sigma] = math.sqrt(np.mean(err[late] ** 2))
+        if sigma > 0.0:
+            learnt = est.final_state.memory[K.S_OBS + V.O_BA - K.S_IW:K.S_OBS + V.O_BA + 3 - K.S_IW]
+            np.testing.assert_allclose(learnt, bias_m_s2, atol=0.03)
+    floor = math.degrees(math.atan(math.hypot(*bias_m_s2[:2]) / 9.80665))
+    assert rmse[0.0] > 0.7 * floor, f"without the bias state the tilt should carry b / g: {rmse[0.0]:.2f} deg"
+    assert rmse[0.1] < 0.35 * rmse[0.0], f"tilt {rmse[0.1]:.2f} deg with the bias state, {rmse[0.0]:.2f} without"
+
+
+def test_the_autopilots_own_velocity_keeps_the_accelerometer_bias_out():
+    """GLOBAL_POSITION_INT and vehicle_local_position are the autopilot's estimate, integrated with its own
+    attitude: a bias fitted to them learns the autopilot's tilt error (ArduPlane SITL 0.397 -> 0.487 deg), so
+    the readers' source rule turns the state off unless the user set it; a raw receiver's velocity keeps it."""
+    from gyrovert.mavlink_bridge.live.decode import AUTOPILOT_VELOCITY_MAX_LATENCY_S, with_velocity_source
+
+    assert FilterParams().resolved_accel_bias_sigma_m_s2 == pytest.approx(0.1)
+    auto = with_velocity_source(FilterParams(), AUTOPILOT_VELOCITY_MAX_LATENCY_S)
+    assert auto.resolved_accel_bias_sigma_m_s2 == 0.0
+    assert auto.gnss_max_latency_s == AUTOPILOT_VELOCITY_MAX_LATENCY_S
+    assert with_velocity_source(FilterParams(accel_bias_sigma_m_s2=0.05),
+                                AUTOPILOT_VELOCITY_MAX_LATENCY_S).accel_bias_sigma_m_s2 == 0.05
+    assert with_velocity_source(FilterParams(), None).resolved_accel_bias_sigma_m_s2 == pytest.approx(0.1)
+    with pytest.raises(ValueError, match="accel_bias_sigma_m_s2"):
+        FilterParams(accel_bias_sigma_m_s2=-0.1)

@@ -176,11 +176,19 @@ It becomes ``gnss_max_latency_s`` when the user has not given one (:func:`with_v
 
 
 def with_velocity_source(params, max_latency_s: float | None):
-    """``params`` with ``gnss_max_latency_s`` from the velocity's source (``max_latency_s``; None: not known,
-    a raw receiver's default stays) unless the user gave it."""
-    if max_latency_s is None or params.gnss_max_latency_s is not None:
+    """``params`` fitted to the velocity's source, each field only where the user left it None:
+    ``gnss_max_latency_s`` from ``max_latency_s`` (None: not known, a raw receiver's default stays), and, for
+    the autopilot's own estimate (``max_latency_s`` is :data:`AUTOPILOT_VELOCITY_MAX_LATENCY_S`), no
+    accelerometer-bias state in the observer (``accel_bias_sigma_m_s2 = 0``: that velocity was integrated with
+    the autopilot's attitude, and a bias fitted to it learns the autopilot's tilt error)."""
+    if max_latency_s is None:
         return params
-    return dataclasses.replace(params, gnss_max_latency_s=max_latency_s)
+    changes = {}
+    if params.gnss_max_latency_s is None:
+        changes["gnss_max_latency_s"] = max_latency_s
+    if params.accel_bias_sigma_m_s2 is None and max_latency_s == AUTOPILOT_VELOCITY_MAX_LATENCY_S:
+        changes["accel_bias_sigma_m_s2"] = 0.0
+    return dataclasses.replace(params, **changes) if changes else params
 
 
 def decode_velocity_ned(msg) -> tuple[float, float, float]:

@@ -50,10 +50,11 @@ def test_demo_loop_scores_within_10_percent_of_offline_replay(tmp_path):
     assert bridge.alive
     assert bridge.stop(__import__("signal").SIGINT) == 0  # clean shutdown on Ctrl-C
 
-    # the bridge got the velocity as GLOBAL_POSITION_INT, the autopilot's own estimate (at most 0.02 s late);
-    # a CSV does not say where its velocity came from: the replay is told the same
+    # the bridge got the velocity as GLOBAL_POSITION_INT, the autopilot's own estimate (at most 0.02 s late, no
+    # accelerometer-bias state); a CSV does not say where its velocity came from: the replay is told the same
     replay = subprocess.run(gyrovert("replay", str(imu), "--reference", str(truth), "--json",
-                                     "--gnss-max-latency-s", str(AUTOPILOT_VELOCITY_MAX_LATENCY_S)),
+                                     "--gnss-max-latency-s", str(AUTOPILOT_VELOCITY_MAX_LATENCY_S),
+                                     "--accel-bias-sigma-m-s2", "0"),
                             capture_output=True, text=True, env=ENV, cwd=ROOT, check=True)
     offline = json.loads(replay.stdout)["score"]["gyrovert"]["inclination_rmse_deg"]
     live = report["gyrovert_mavlink"]["inclination_rmse_deg"]

@@ -45,7 +45,6 @@ GSF_YAW_SIGMA_OK_RAD = math.radians(15.0)
 """The composite yaw sigma under which the heading is taken: the accuracy PX4's and ArduPilot's GSF require
 before they reset an EKF's yaw from it (and inside the velocity observer's 20-deg start sigma). Half of it
 was tried: the heading comes later and the suite's F450 is worse (hover 0.59 -> 0.79 deg)."""
-"""The gated tilt's error when nothing is accelerating it: the observer's start tilt sigma."""
 
 
 def gsf_active(s, b: int) -> bool:

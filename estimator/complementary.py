@@ -12,6 +12,7 @@ from . import kernel as K
 from ._compiled import compiled
 from .params import FilterParams
 from .types import Attitude, FilterState, ImuSample
+from .velocity_observer import O_BA
 
 _tuple_new = tuple.__new__
 
@@ -81,6 +82,16 @@ def state_memory(state: FilterState) -> dict[str, tuple[float, ...]]:
         return {}
     return {name: tuple(state.memory[first - K.S_IW:first - K.S_IW + size])
             for name, first, size, _unit, _meaning in K.STATE_LAYOUT if first >= K.S_IW}
+
+
+def observer_accel_bias_m_s2(state: FilterState) -> tuple[float, float, float] | None:
+    """The velocity observer's accelerometer-bias estimate (m/s^2, body FRD) held in ``state``, or None when the
+    state has no memory yet. Zeros until the observer has run with the bias state on (a raw receiver's
+    velocity, ``accel_bias_sigma_m_s2`` > 0)."""
+    if state.memory is None:
+        return None
+    first = K.S_OBS + O_BA - K.S_IW
+    return tuple(float(v) for v in state.memory[first:first + 3])
 
 
 def replace_memory(state: FilterState, **groups) -> FilterState:

@@ -10,7 +10,7 @@ import pytest
 from gyrovert.estimator import FilterParams, estimate, metrics
 from gyrovert.estimator import kernel as K
 from gyrovert.estimator import velocity_observer as V
-from gyrovert.estimator.complementary import coefficients, initial_state_vector
+from gyrovert.estimator.complementary import coefficients, initial_state_vector, observer_accel_bias_m_s2
 from gyrovert.estimator.types import Status
 from gyrovert.sim.vfc.virtual_fc import synthetic_source
 from tests.support.paths import shared_data_file
@@ -156,8 +156,7 @@ def test_an_accelerometer_bias_is_learnt_in_turns_and_kept_out_of_the_tilt(bias_
         err = np.degrees(metrics.inclination_error_rad(est.q, src.q_true))
         rmse[sigma] = math.sqrt(np.mean(err[late] ** 2))
         if sigma > 0.0:
-            learnt = est.final_state.memory[K.S_OBS + V.O_BA - K.S_IW:K.S_OBS + V.O_BA + 3 - K.S_IW]
-            np.testing.assert_allclose(learnt, bias_m_s2, atol=0.03)
+            np.testing.assert_allclose(observer_accel_bias_m_s2(est.final_state), bias_m_s2, atol=0.03)
     floor = math.degrees(math.atan(math.hypot(*bias_m_s2[:2]) / 9.80665))
     assert rmse[0.0] > 0.7 * floor, f"without the bias state the tilt should carry b / g: {rmse[0.0]:.2f} deg"
     assert rmse[0.1] < 0.35 * rmse[0.0], f"tilt {rmse[0.1]:.2f} deg with the bias state, {rmse[0.0]:.2f} without"

@@ -29,7 +29,8 @@ def coefficients(params: FilterParams) -> K.Coefficients:
                "observer_gyro_noise_rad_sqrt_s": params.observer_gyro_noise_rad_sqrt_s,
                "observer_accel_noise_m_s_sqrt_s": params.observer_accel_noise_m_s_sqrt_s,
                "gnss_max_latency_s": params.resolved_gnss_max_latency_s,
-               "accel_bias_sigma_m_s2": params.resolved_accel_bias_sigma_m_s2}
+               "accel_bias_sigma_m_s2": params.resolved_accel_bias_sigma_m_s2,
+               "gyro_bias_sigma_rad_s": params.resolved_gyro_bias_sigma_rad_s}
     values = {}
     for name in K.Coefficients._fields:
         value = derived[name] if name in derived else getattr(params, name)
@@ -88,10 +89,8 @@ def observer_accel_bias_m_s2(state: FilterState) -> tuple[float, float, float] |
     """The velocity observer's accelerometer-bias estimate (m/s^2, body FRD) held in ``state``, or None when the
     state has no memory yet. Zeros until the observer has run with the bias state on (a raw receiver's
     velocity, ``accel_bias_sigma_m_s2`` > 0)."""
-    if state.memory is None:
-        return None
-    first = K.S_OBS + O_BA - K.S_IW
-    return tuple(float(v) for v in state.memory[first:first + 3])
+    observer = state_memory(state).get("observer")
+    return None if observer is None else tuple(float(v) for v in observer[O_BA:O_BA + 3])
 
 
 def replace_memory(state: FilterState, **groups) -> FilterState:

@@ -1243,7 +1243,7 @@ def _bias_sigma(s, c, t: float) -> float:
     averaged (the rest time, at most the bias's averaging time ``bias_rest_tau_s``), plus the bias random walk
     ``gyro_bias_walk_rad_s_sqrt_s`` since the rest ended; never more than the prior ``gyro_bias_sigma_rad_s``
     (at most a third of ``bias_limit_rad_s``), which is all it knows without a rest (a start in flight)."""
-    prior = min(c.gyro_bias_sigma_rad_s, c.bias_limit_rad_s / 3.0)
+    prior = c.gyro_bias_sigma_rad_s  # coefficients() bounds it by a third of bias_limit_rad_s
     if s[S_NOISE_T] <= 0.0:
         return prior
     averaged = min(s[S_NOISE_T], c.bias_rest_tau_s)

@@ -363,6 +363,11 @@ class FilterParams:
         return float(self.gnss_max_latency_s) if self.gnss_max_latency_s is not None else DEFAULT_GNSS_MAX_LATENCY_S
 
     @property
+    def resolved_gyro_bias_sigma_rad_s(self) -> float:
+        """``gyro_bias_sigma_rad_s``, at most a third of ``bias_limit_rad_s`` (what the bound leaves possible)."""
+        return min(float(self.gyro_bias_sigma_rad_s), self.bias_limit_rad_s / 3.0)
+
+    @property
     def resolved_accel_bias_sigma_m_s2(self) -> float:
         """``accel_bias_sigma_m_s2``, or a raw receiver's :data:`DEFAULT_ACCEL_BIAS_SIGMA_M_S2` when not given."""
         s = self.accel_bias_sigma_m_s2

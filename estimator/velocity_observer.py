@@ -71,8 +71,8 @@ O_PW = 37  # the previous sample's body rate (3, rad/s) and specific force (3, m
 O_PF = 40
 O_PDT = 43
 O_BA = 44  # accelerometer bias (3), m/s^2, body FRD; kept across a restart
-O_BA_VAR = 47  # its variances (3) when the observer stopped, (m/s^2)^2; 0: never estimated (the prior)
-O_P = 50  # covariance (13 x 13, row-major)
+O_P = 47  # covariance (13 x 13, row-major); left as it was when the observer stops (the bias's variances
+# carry over to the next start; zero: never estimated, the prior)
 O_A = O_P + N_ERR * N_ERR  # scratch: Phi P (13 x 13), then P H^T (13 x 3) and the gain (13 x 3)
 O_E = O_A + N_ERR * N_ERR  # scratch: the transition's blocks E_tb, E_vt, E_vb (3 x 3 each)
 O_H = O_E + 27  # scratch: H's dtheta block (3 x 3) and its dL column (3)
@@ -94,18 +94,15 @@ def obs_active(s, b: int) -> bool:
 
 
 def obs_stop(s, b: int) -> None:
-    """Stop; the accelerometer bias's variances are kept for the next start."""
-    if obs_active(s, b):
-        for i in range(3):
-            s[b + O_BA_VAR + i] = s[b + O_P + (10 + i) * (N_ERR + 1)]
+    """Stop; the covariance stays, so the accelerometer bias's variances are there for the next start."""
     s[b + O_ACTIVE] = 0.0
 
 
 def _forget_accel_bias(s, b: int) -> None:
-    """Back to the prior: zero bias, variances from ``accel_bias_sigma_m_s2`` at the next start."""
+    """Back to the prior: zero bias, and zero variances (the next start takes ``accel_bias_sigma_m_s2``)."""
     for i in range(3):
         s[b + O_BA + i] = 0.0
-        s[b + O_BA_VAR + i] = 0.0
+        s[b + O_P + (10 + i) * (N_ERR + 1)] = 0.0
 
 
 def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float, bx: float, by: float,
@@ -118,8 +115,7 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     noise plus ``|a|`` times the latency's sigma. The accelerometer bias goes on from where it was, known as
     well as when the observer stopped (the prior ``accel_bias_sigma_m_s2`` at the first start)."""
     prior_ba = c.accel_bias_sigma_m_s2 * c.accel_bias_sigma_m_s2
-    var_ba = (s[b + O_P + 10 * (N_ERR + 1)], s[b + O_P + 11 * (N_ERR + 1)], s[b + O_P + 12 * (N_ERR + 1)]) \
-        if obs_active(s, b) else (s[b + O_BA_VAR], s[b + O_BA_VAR + 1], s[b + O_BA_VAR + 2])
+    var_ba = (s[b + O_P + 10 * (N_ERR + 1)], s[b + O_P + 11 * (N_ERR + 1)], s[b + O_P + 12 * (N_ERR + 1)])
     s[b + O_L] = latency_s
     s[b + O_ACTIVE] = 1.0
     s[b + O_QW] = qw

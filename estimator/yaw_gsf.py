@@ -81,7 +81,7 @@ def gsf_fix(s, b: int, c, mn: float, me: float, dt_j: float, zn: float, ze: floa
     a_h = math.sqrt(mn * mn + me * me) / dt_j
     sig_a2 = (c.gravity_m_s2 * math.sin(O_START_TILT_SIGMA_RAD)) ** 2 + a_h * a_h
     q_v = sig_a2 * dt_j * dt_j
-    q_psi = (min(c.gyro_bias_sigma_rad_s, c.bias_limit_rad_s / 3.0) * dt_j) ** 2
+    q_psi = (c.gyro_bias_sigma_rad_s * dt_j) ** 2
     r = c.gnss_vel_sigma_m_s ** 2 + (a_h * 0.5 * c.gnss_max_latency_s) ** 2
     total = 0.0
     for i in range(GSF_MODELS):

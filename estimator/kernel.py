@@ -78,7 +78,20 @@ from .velocity_observer import (
     obs_start,
     obs_stop,
 )
-from .yaw_gsf import GSF_SIZE, GSF_YAW_SIGMA_OK_RAD, gsf_active, gsf_fix, gsf_start, gsf_stop, gsf_yaw
+from .yaw_gsf import (
+    G_AW,
+    GSF_SIZE,
+    GSF_TILT_SIGMA_RAD,
+    GSF_YAW_SIGMA_OK_RAD,
+    gsf_active,
+    gsf_fix,
+    gsf_shift_tilt,
+    gsf_start,
+    gsf_step_error,
+    gsf_stop,
+    gsf_tilt,
+    gsf_yaw,
+)
 
 # Status bits as module constants (plain ints, so a compiler sees them as constants).
 ST_INITIALISED = Status.INITIALISED
@@ -174,6 +187,8 @@ S_AS_DOT = _slots("airspeed_rate", 1, "m/s^2", "filtered dV/dt")
 S_AS_N = _slots("airspeed_n", 1, "count", "airspeed samples seen since initialisation")
 S_GVN, S_GVE, S_GVD = _slots("vel", 3, "m/s", "last GPS velocity, NED")
 S_GV_T = _slots("vel_t", 1, "s", "its time")
+S_PFX, S_PFY, S_PFZ = _slots("prev_accel", 3, "m/s^2", "the previous sample's specific force, body FRD")
+S_GAN, S_GAE, S_GAD = _slots("vel_accel", 3, "m/s^2", "the acceleration between the last two fixes, NED")
 S_GV_N = _slots("vel_n", 1, "count", "velocity samples since initialisation (the interval is valid when >= 1)")
 S_JX, S_JY, S_JZ = _slots("interval", 3, "m/s", "specific force integrated in I since the last velocity sample")
 S_J_T = _slots("interval_t", 1, "s", "duration of that integral")
@@ -407,6 +422,7 @@ def _initialise(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: 
         _set3(s, S_GVN, vn, ve, vd)
         s[S_GV_T] = t
         s[S_GV_N] = 1.0
+    _set3(s, S_GAN, 0.0, 0.0, 0.0)
 
 
 def _plain_update(s, c, dt: float, gx: float, gy: float, gz: float, ax: float, ay: float, az: float,
@@ -903,22 +919,41 @@ def _gsf_owns_heading(s, c) -> bool:
 
 def _gsf_heading(s, c, dt_j: float, vn: float, ve: float) -> None:
     """2b'. While the heading has never been aligned (and no airspeed gives a course), every fix goes into the
-    Gaussian sum of yaw hypotheses; once its composite yaw is known to ``GSF_YAW_SIGMA_OK_RAD``, ``q_A`` is
-    turned by it and the heading is known and confirmed (the velocity observer starts at the next fix)."""
+    Gaussian sum of yaw hypotheses, each with its own tilt error: before a heading the gated filter can only
+    hold the accelerometer's vertical, a multicopter's thrust axis. Once the composite yaw is known to
+    ``GSF_YAW_SIGMA_OK_RAD`` and the last two heading windows agree with it, ``q_A`` is turned by it and its
+    tilt corrected, the gated filter restarts from that and the heading is known and confirmed (the velocity
+    observer starts at the next fix)."""
+    b = S_GSF
     if not _gsf_owns_heading(s, c):
-        gsf_stop(s, S_GSF)
+        gsf_stop(s, b)
         return
-    if not gsf_active(s, S_GSF):
-        gsf_start(s, S_GSF, vn, ve, c.gnss_vel_sigma_m_s)
+    g = c.gravity_m_s2
+    if not gsf_active(s, b):
+        gsf_start(s, b, vn, ve, c.gnss_vel_sigma_m_s, g * math.sin(GSF_TILT_SIGMA_RAD))
+        _set_q(s, b + G_AW, s[S_AW], s[S_AX], s[S_AY], s[S_AZ])
         return
+    # the gated filter's corrections since the last fix (a rotation in NED) moved its horizontal specific force
+    dw, dx, dy, _ = multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[b + G_AW], -s[b + G_AW + 1], -s[b + G_AW + 2],
+                             -s[b + G_AW + 3])
+    sign = 2.0 if dw >= 0.0 else -2.0
+    gsf_shift_tilt(s, b, -g * sign * dy, g * sign * dx)
+    _set_q(s, b + G_AW, s[S_AW], s[S_AX], s[S_AY], s[S_AZ])
     mn, me, _md = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_JX], s[S_JY], s[S_JZ])
-    gsf_fix(s, S_GSF, c, mn, me, dt_j, vn, ve)
-    psi, var = gsf_yaw(s, S_GSF)
-    if var < GSF_YAW_SIGMA_OK_RAD * GSF_YAW_SIGMA_OK_RAD and _windows_agree(s, c, psi):
-        _turn_a_about_down(s, psi)
+    gsf_fix(s, b, c, mn, me, dt_j, vn, ve)
+    psi, var = gsf_yaw(s, b)
+    if var >= GSF_YAW_SIGMA_OK_RAD * GSF_YAW_SIGMA_OK_RAD:
+        return
+    bn, be = gsf_tilt(s, b, psi)
+    half = 0.5 * psi
+    aw, ax, ay, az = multiply(math.cos(half), 0.0, 0.0, math.sin(half), s[S_AW], s[S_AX], s[S_AY], s[S_AZ])
+    tw, tx, ty, tz = rotation_vector_to_quat(be / g, -bn / g, 0.0)  # b = (-g e_e, g e_n): the tilt it leaves
+    aw, ax, ay, az = renormalize(*multiply(tw, tx, ty, tz, aw, ax, ay, az))
+    if _windows_agree(s, c, aw, ax, ay, az):
+        _restart_from(s, c, aw, ax, ay, az)
         s[S_HEAD_KNOWN] = 1.0
         s[S_HEAD_CONF] = 1.0
-        gsf_stop(s, S_GSF)
+        gsf_stop(s, b)
 
 
 def _window_tolerance(c) -> float:
@@ -928,23 +963,28 @@ def _window_tolerance(c) -> float:
     return max(c.heading_min_dv_m_s, CHI3_999 * SQRT2 * c.gnss_vel_sigma_m_s)
 
 
-def _windows_agree(s, c, psi: float) -> bool:
-    """Whether each of the last two heading windows, its specific force seen through ``q_A`` turned by ``psi``,
-    matches its ``dv - g T`` within :func:`_window_tolerance`. The Gaussian sum assumes the gated tilt is right; a
-    start in a manoeuvre (the accelerometer's vertical 20 deg off in a circle) gives it a wrong one, and two
-    windows whose accelerations differ show it (one alone does not: a rotation about its own vector)."""
+def _windows_agree(s, c, aw: float, ax: float, ay: float, az: float) -> bool:
+    """Whether each of the last two heading windows, its specific force seen through the attitude ``q_A``
+    would take, matches its ``dv - g T`` within :func:`_window_tolerance`. A start in a manoeuvre (the
+    accelerometer's vertical 20 deg off in a circle) can give the Gaussian sum a wrong tilt, and two windows
+    whose accelerations differ show it (one alone does not: a rotation about its own vector)."""
     if s[S_PW_T] < c.heading_window_s or s[S_HW_T] < 0.5 * c.heading_window_s:
         return False
     limit = _window_tolerance(c)
-    px, py, pz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_PMX], s[S_PMY], s[S_PMZ])
-    if not _consistent_after_yaw(px, py, pz, s[S_PRN], s[S_PRE], s[S_PRD], psi, limit):
+    px, py, pz = rotate_body_to_earth(aw, ax, ay, az, s[S_PMX], s[S_PMY], s[S_PMZ])
+    if not _consistent_after_yaw(px, py, pz, s[S_PRN], s[S_PRE], s[S_PRD], 0.0, limit):
         return False
-    mx, my, mz = rotate_body_to_earth(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], s[S_HWX], s[S_HWY], s[S_HWZ])
-    return _consistent_after_yaw(mx, my, mz, s[S_HWN], s[S_HWE], s[S_HWD] - c.gravity_m_s2 * s[S_HW_T], psi,
+    mx, my, mz = rotate_body_to_earth(aw, ax, ay, az, s[S_HWX], s[S_HWY], s[S_HWZ])
+    return _consistent_after_yaw(mx, my, mz, s[S_HWN], s[S_HWE], s[S_HWD] - c.gravity_m_s2 * s[S_HW_T], 0.0,
                                  limit)
 
 
 def _take_fix(s, t: float, vn: float, ve: float, vd: float) -> None:
+    """The fix becomes the interval's start; the acceleration since the previous one is kept for a start of
+    the velocity observer (the fix is late by the latency, and in a dash that is what its velocity is off by)."""
+    dt = t - s[S_GV_T]
+    if s[S_GV_N] > 0.5 and dt > 0.0:
+        _set3(s, S_GAN, (vn - s[S_GVN]) / dt, (ve - s[S_GVE]) / dt, (vd - s[S_GVD]) / dt)
     _set3(s, S_GVN, vn, ve, vd)
     s[S_GV_T] = t
     s[S_GV_N] += 1.0
@@ -1139,8 +1179,12 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     at_rest = _rest_detect(s, c, t, dt, gx, gy, gz, ax, ay, az, accel_ok)
     if at_rest:
         status |= ST_AT_REST
+    pwx, pwy, pwz = s[S_WX], s[S_WY], s[S_WZ]
     iw, ix, iy, iz, wx, wy, wz = _gyro_path(s, dt, gx, gy, gz)
     qw, qx, qy, qz = multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz)
+    gsf_step_error(s, S_GSF, dt, (wx - pwx) ** 2 + (wy - pwy) ** 2 + (wz - pwz) ** 2,
+                   (ax - s[S_PFX]) ** 2 + (ay - s[S_PFY]) ** 2 + (az - s[S_PFZ]) ** 2)
+    _set3(s, S_PFX, ax, ay, az)
 
     # 2. aiding: remove the known kinematic acceleration from the specific force
     _note_airspeed(s, c, t, airspeed)
@@ -1374,7 +1418,8 @@ def _observer_step(s, c, t: float, dt: float, gx: float, gy: float, gz: float, a
     elif fix and c.heading_min_dv_m_s > 0.0:
         if s[S_HEAD_KNOWN] > 0.5 and s[S_HEAD_CONF] > 0.5:
             obs_start(s, b, c, t, s[S_QW], s[S_QX], s[S_QY], s[S_QZ], s[S_BX], s[S_BY], s[S_BZ], vn, ve, vd,
-                      O_START_TILT_SIGMA_RAD, 0.5 * c.gnss_max_latency_s, 0.0, 0.0, 0.0, _bias_sigma(s, c, t))
+                      O_START_TILT_SIGMA_RAD, 0.5 * c.gnss_max_latency_s, s[S_GAN], s[S_GAE], s[S_GAD],
+                      _bias_sigma(s, c, t))
     return _observer_output(s, status)
 
 

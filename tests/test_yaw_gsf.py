@@ -16,19 +16,21 @@ FIX_DT_S = 0.2  # 5 Hz
 SIGMA_V = 0.2  # m/s, the fixes' noise
 
 
-def _run_gsf(accel_ne_m_s2: np.ndarray, yaw_offset_rad: float, seed: int):
+def _run_gsf(accel_ne_m_s2: np.ndarray, yaw_offset_rad: float, seed: int, leak_m_s2=(0.0, 0.0), state=None):
     """Feed the sum one interval per row of true horizontal acceleration; the filter's frame is turned by
-    ``-yaw_offset_rad`` from the truth (what the sum must find), and each fix carries SIGMA_V of noise."""
+    ``-yaw_offset_rad`` from the truth (what the sum must find), its tilt leaks ``leak_m_s2`` of gravity into
+    the horizontal specific force it gives (in its own frame), and each fix carries SIGMA_V of noise."""
     rng = np.random.default_rng(seed)
     c = coefficients(FilterParams(gnss_max_latency_s=0.02))
-    s = [0.0] * G.GSF_SIZE
+    s = state if state is not None else [0.0] * G.GSF_SIZE
     v = np.zeros(2)
-    G.gsf_start(s, 0, *(v + rng.normal(0.0, SIGMA_V, 2)), c.gnss_vel_sigma_m_s)
+    G.gsf_start(s, 0, *(v + rng.normal(0.0, SIGMA_V, 2)), c.gnss_vel_sigma_m_s,
+                c.gravity_m_s2 * math.sin(G.GSF_TILT_SIGMA_RAD))
     cy, sy = math.cos(-yaw_offset_rad), math.sin(-yaw_offset_rad)
     variances = []
     for a in accel_ne_m_s2:
         m = a * FIX_DT_S  # the interval's specific force, seen in the filter's (turned) frame
-        mn, me = cy * m[0] - sy * m[1], sy * m[0] + cy * m[1]
+        mn, me = cy * m[0] - sy * m[1] - leak_m_s2[0] * FIX_DT_S, sy * m[0] + cy * m[1] - leak_m_s2[1] * FIX_DT_S
         v = v + a * FIX_DT_S
         z = v + rng.normal(0.0, SIGMA_V, 2)
         G.gsf_fix(s, 0, c, mn, me, FIX_DT_S, z[0], z[1])
@@ -52,6 +54,36 @@ def test_small_accelerations_add_up_to_the_heading():
                                       math.cos(psi - math.radians(offset_deg))))
         assert var < G.GSF_YAW_SIGMA_OK_RAD ** 2, (offset_deg, math.degrees(math.sqrt(var)))
         assert abs(err) < 10.0, (offset_deg, err)
+
+
+def test_a_tilted_gated_filter_gets_its_heading_and_its_tilt():
+    """Before a heading a multicopter's gated filter holds its thrust axis, leant off the vertical: here 6 deg
+    (1 m/s^2 of gravity in the horizontal specific force it gives). Each model's own tilt state takes it: the yaw
+    comes out within 0.3 deg and the tilt within 0.02 m/s^2 (0.1 deg) on these three (measured); the sum without
+    tilt states was 4.0, 10.6 and 2.1 deg off in yaw, and had no tilt to give."""
+    for offset_deg, seed, leak in ((70.0, 1, (1.0, 0.0)), (-150.0, 2, (-0.6, 0.8)), (5.0, 3, (0.0, -1.0))):
+        s = [0.0] * G.GSF_SIZE
+        (psi, var), _ = _run_gsf(_gusts(300, 1.5, seed), math.radians(offset_deg), seed, leak, s)
+        err = math.degrees(math.atan2(math.sin(psi - math.radians(offset_deg)),
+                                      math.cos(psi - math.radians(offset_deg))))
+        assert var < G.GSF_YAW_SIGMA_OK_RAD ** 2 and abs(err) < 3.0, (offset_deg, err)
+        co, so = math.cos(math.radians(offset_deg)), math.sin(math.radians(offset_deg))
+        truth = (co * leak[0] - so * leak[1], so * leak[0] + co * leak[1])  # the leak in NED
+        bn, be = G.gsf_tilt(s, 0, psi)
+        assert math.hypot(bn - truth[0], be - truth[1]) < 0.1, (offset_deg, (bn, be), truth)
+
+
+def test_the_gated_filters_own_tilt_corrections_move_every_model_with_it():
+    """A correction of the gated tilt between two fixes changes the specific force the models are given by the
+    same amount: each model's tilt state takes it off in its own yaw, so nothing is learnt twice."""
+    s = [0.0] * G.GSF_SIZE
+    G.gsf_start(s, 0, 0.0, 0.0, 0.2, 1.0)
+    G.gsf_shift_tilt(s, 0, 0.3, -0.1)
+    for i in range(G.GSF_MODELS):
+        m = G.G_M + i * G.G_STRIDE
+        cp, sp = math.cos(s[m + G.G_PSI]), math.sin(s[m + G.G_PSI])
+        assert s[m + G.G_BN] == pytest.approx(-(cp * 0.3 + sp * 0.1))
+        assert s[m + G.G_BE] == pytest.approx(-(sp * 0.3 - cp * 0.1))
 
 
 def test_noise_alone_claims_no_heading():
@@ -86,12 +118,12 @@ def test_a_hover_in_gnss_noise_aligns_no_heading_and_keeps_its_tilt():
         assert err[t > 5.0].max() < 1.5, (seed, err[t > 5.0].max())
 
 
-def test_a_gnss_dropout_before_the_heading_is_known_is_coasted_on_the_gyro():
-    """The suite's F450/dash/2 (JSBSim's F450, BMI088-class IMU): the first dash accelerates to 11 m/s by 10 s,
-    GNSS drops out 10.1-12.0 s, and the heading is not known yet (the Gaussian sum does not converge while the
-    acceleration is not compensated). With the raw accelerometer taken after the 1-s aiding timeout, the tilt
-    took in the end of the dash's acceleration: 3.2 deg over 12-15 s. Coasting on the gyro through the dropout,
-    the velocity interval closed by the first fix after it: 1.37 deg at most (measured)."""
+def test_a_dash_with_a_gnss_dropout_right_after_it():
+    """The suite's F450/dash/2 (JSBSim's F450, BMI088-class IMU): the first dash accelerates to 11 m/s by 10 s and
+    GNSS drops out 10.1-12.0 s. Before the models had their own tilt states, the heading was not known yet at the
+    dropout, and with the raw accelerometer taken after the 1-s aiding timeout the tilt took in the end of the
+    dash's acceleration (3.2 deg over 12-15 s; 1.37 coasted on the gyro). Now the heading is found at 8.7 s,
+    the observer starts with the last interval's acceleration, and coasts through the dropout."""
     pytest.importorskip("jsbsim")
     from gyrovert.sim.bench import suite as S
 
@@ -105,5 +137,5 @@ def test_a_gnss_dropout_before_the_heading_is_known_is_coasted_on_the_gyro():
     err = np.degrees(metrics.inclination_error_rad(est.q, flight.q[imu.kept]))
     t = imu.t_s - imu.t_s[0]
     during = (t >= 11.0) & (t < 15.0)
-    assert not ((est.status[during] & Status.VELOCITY_OBSERVER) > 0).any(), "the heading should still be unknown"
-    assert err[during].max() < 2.0, f"tilt {err[during].max():.2f} deg after the dropout (3.2 without the coast)"
+    assert ((est.status[during] & Status.VELOCITY_OBSERVER) > 0).all(), "the observer should run from before it"
+    assert err[t >= 10.0].max() < 1.5, f"tilt {err[t >= 10.0].max():.2f} deg from 10 s on (3.0 before)"

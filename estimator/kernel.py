@@ -1080,9 +1080,10 @@ def _norm_test(s, c, dt: float, lx: float, ly: float, lz: float, mean_s: float =
 
 
 def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: float, ly: float,
-          lz: float, turn: bool):
+          lz: float, turn: bool, aided: bool):
     """5. Gate: prolonged acceleration -> gyro only, with the recovery rule (module docstring). Returns
-    (gated, recovery, restarted): ``restarted`` when the low-pass was restarted from this sample."""
+    (gated, recovery, restarted): ``restarted`` when the low-pass was restarted from this sample. Velocity-aided
+    (``aided``) the norm statistic is the velocity intervals' own (:func:`_norm_error`)."""
     kg = dt / (c.gate_window_s + dt)
     s[S_NERR] += kg * (abs(un - c.gravity_m_s2) - s[S_NERR])
     gated = s[S_GATED] > 0.5
@@ -1097,7 +1098,7 @@ def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: fl
             recovery = True
         gated = False
     elif gated:
-        gated, recovery, restarted = _gate_reopen(s, c, dt, phi, lx, ly, lz)
+        gated, recovery, restarted = _gate_reopen(s, c, dt, phi, lx, ly, lz, aided)
     else:
         s[S_CRX] += kg * (crx - s[S_CRX])
         s[S_CRY] += kg * (cry - s[S_CRY])
@@ -1108,7 +1109,7 @@ def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: fl
             gated = s[S_RAWN] > c.gate_norm_threshold_m_s2
         else:
             gated = (math.sqrt(s[S_CRX] * s[S_CRX] + s[S_CRY] * s[S_CRY]) > c.gate_rate_threshold_rad_s
-                     or s[S_NERR] > c.gate_norm_threshold_m_s2)
+                     or _norm_error(s, aided) > c.gate_norm_threshold_m_s2)
     if not gated:  # (so a gate that closes starts counting from 0)
         s[S_GATED_T] = 0.0
         if s[S_GATED] > 0.5:
@@ -1126,7 +1127,17 @@ def _restart_low_pass(s, lx: float, ly: float, lz: float) -> None:
     s[S_NERR] = 0.0
 
 
-def _gate_reopen(s, c, dt: float, phi: float, lx: float, ly: float, lz: float):
+def _norm_error(s, aided: bool) -> float:
+    """The gate's norm statistic once converged: unaided, the low-pass's norm (the measured one would close the
+    gate on every shake of a hand, which the low-pass averages out). Velocity-aided, the intervals' mean over
+    :func:`_aided_norm_mean_s`, whose GNSS noise that window bounds: the low-pass takes each interval's
+    ``sqrt(2) sigma_v / T`` of differenced-fix noise at a rate-dependent share, and at 10 Hz its mean
+    ``| |l| - g |`` alone closed the gate in a hover (the suite's F450/hover/2 at 10 Hz: 0.69 m/s^2 against
+    0.16 at 5 Hz, threshold 0.5)."""
+    return s[S_RAWN] if aided else s[S_NERR]
+
+
+def _gate_reopen(s, c, dt: float, phi: float, lx: float, ly: float, lz: float, aided: bool):
     """The closed gate reopens when the filtered vertical agrees with the gyro's again and the measured specific
     force is near g; or, the recovery rule, when the measured specific force has been near g for a window (the
     acceleration is over, but the low-pass still remembers it: it restarts from this sample)."""
@@ -1135,7 +1146,7 @@ def _gate_reopen(s, c, dt: float, phi: float, lx: float, ly: float, lz: float):
     recovery = False
     restarted = False
     thr = c.gate_norm_threshold_m_s2
-    if phi < c.gate_resume_angle_rad and s[S_NERR] < 0.5 * thr and s[S_RAWN] < 0.5 * thr:
+    if phi < c.gate_resume_angle_rad and _norm_error(s, aided) < 0.5 * thr and s[S_RAWN] < 0.5 * thr:
         gated = False
     elif s[S_RAWN] < 0.5 * thr and s[S_GATED_T] > c.gate_window_s:
         gated = False
@@ -1239,7 +1250,7 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     sxy = math.sqrt(ux * ux + uy * uy)
     crx = -phi * uy / sxy / dt_lp if sxy > 1e-12 else 0.0
     cry = phi * ux / sxy / dt_lp if sxy > 1e-12 else 0.0
-    gated, recovery, restarted = _gate(s, c, dt_lp, un, phi, crx, cry, lx, ly, lz, turn)
+    gated, recovery, restarted = _gate(s, c, dt_lp, un, phi, crx, cry, lx, ly, lz, turn, velocity_aided)
     if recovery:
         status |= ST_RECOVERY
     if gated:

@@ -91,16 +91,16 @@ def test_noise_alone_claims_no_heading():
     assert np.all(variances > G.GSF_YAW_SIGMA_OK_RAD ** 2)
 
 
-def _noisy_hover(duration_s: float = 60.0, rate_hz: float = 200.0, seed: int = 5):
-    """Level, still, yaw 0: the IMU with noise, GNSS velocity at 5 Hz with 0.2 m/s of noise (the filter assumes
-    0.3), no airspeed."""
+def _noisy_hover(duration_s: float = 60.0, rate_hz: float = 200.0, seed: int = 5, fix_dt_s: float = FIX_DT_S):
+    """Level, still, yaw 0: the IMU with noise, GNSS velocity every ``fix_dt_s`` (5 Hz) with 0.2 m/s of noise
+    (the filter assumes 0.3), no airspeed."""
     rng = np.random.default_rng(seed)
     n = int(duration_s * rate_hz)
     t = np.arange(n) / rate_hz
     gyro = rng.normal(0.0, 0.0017 * math.sqrt(rate_hz), (n, 3)) + np.array([0.002, -0.003, 0.001])
     accel = np.array([0.0, 0.0, -9.80665]) + rng.normal(0.0, 0.05 * math.sqrt(rate_hz / 200.0), (n, 3))
     vel = np.full((n, 3), np.nan)
-    every = int(rate_hz * FIX_DT_S)
+    every = int(round(rate_hz * fix_dt_s))
     vel[::every] = rng.normal(0.0, 0.2, (len(vel[::every]), 3))
     q_true = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
     return t, gyro, accel, vel, q_true
@@ -116,6 +116,28 @@ def test_a_hover_in_gnss_noise_aligns_no_heading_and_keeps_its_tilt():
         assert not np.any(est.status & Status.VELOCITY_OBSERVER), seed
         err = np.degrees(metrics.inclination_error_rad(est.q, q_true))
         assert err[t > 5.0].max() < 1.5, (seed, err[t > 5.0].max())
+
+
+def test_gnss_at_10_hz_does_not_close_the_gate_before_a_hover():
+    """The suite's F450/hover/2 with its GNSS at 10 Hz instead of 5: velocity-aided, the gate's norm statistic is
+    the intervals' mean over the window that bounds its GNSS noise. The low-pass's own norm took each 0.1-s
+    interval's differenced-fix noise (0.69 m/s^2 against 0.16 at 5 Hz, threshold 0.5), closed the gate on the
+    ground at 6.1 s, and the recovery at the take-off took the thrust axis in: 5.0 deg (measured)."""
+    pytest.importorskip("jsbsim")
+    from dataclasses import replace
+
+    from gyrovert.sim.bench import suite as S
+
+    spec = next(r for r in S.run_list("full", "all") if r.run_id == "F450/hover/2")
+    imu_name, overrides, sensors = S.drawn_conditions(spec, {})
+    flight, streams = S.fly_and_measure(spec, imu_name, overrides, replace(sensors, gnss_rate_hz=10.0))
+    imu = streams.imu
+    est = estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, FilterParams(), airspeed_m_s=streams.airspeed_m_s,
+                   vel_ned_m_s=streams.vel_ned_m_s)
+    t = imu.t_s - imu.t_s[0]
+    assert not np.any(est.status[(t > 6.0) & (t < 8.0)] & Status.GATED), "the gate closed on the ground"
+    err = np.degrees(metrics.inclination_error_rad(est.q, flight.q[imu.kept]))
+    assert err[t >= 5.0].max() < 1.5, f"tilt {err[t >= 5.0].max():.2f} deg (5.0 with the gate closed)"
 
 
 def test_a_dash_with_a_gnss_dropout_right_after_it():

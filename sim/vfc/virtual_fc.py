@@ -414,8 +414,7 @@ class VirtualFlightController:
         ml = self.ml
         g, a = self.source.gyro_rad_s[i], self.source.accel_m_s2[i]
         if self.autopilot == "ardupilot":
-            acc = np.clip(np.round(a / G * 1000.0), -32768, 32767).astype(int)
-            gyr = np.clip(np.round(g * 1000.0), -32768, 32767).astype(int)
+            acc, gyr = raw_imu_counts(a), raw_imu_counts(g, 1.0)
             mag = np.clip(np.round(self._mag[i] * 1000.0), -32768, 32767).astype(int).tolist()  # milligauss
             return self._pack(ml.MAVLink_raw_imu_message(self._time_usec(ts), *acc.tolist(), *gyr.tolist(),
                                                          *mag, 0, 0))
@@ -434,11 +433,9 @@ class VirtualFlightController:
             return self._pack(ml.MAVLink_vfr_hud_message(v, v, 0, 50, 100.0, 0.0))
         if s.vel_ned_m_s is None or not np.all(np.isfinite(s.vel_ned_m_s[i])):
             return None
-        vn, ve, vd = (int(round(float(x) * 100)) for x in s.vel_ned_m_s[i])
-        clamp = lambda x: max(-32768, min(32767, x))  # noqa: E731
+        vn, ve, vd = velocity_cm_s(s.vel_ned_m_s[i]).tolist()
         return self._pack(ml.MAVLink_global_position_int_message(
-            int(self._boot_us(ts) // 1000) % (1 << 32), 473977420, 85455940, 500000, 100000,
-            clamp(vn), clamp(ve), clamp(vd), 65535))
+            int(self._boot_us(ts) // 1000) % (1 << 32), 473977420, 85455940, 500000, 100000, vn, ve, vd, 65535))
 
     def _own_attitude(self, i: int, ts: float) -> bytes | None:
         q = self.source.q_true[i]
@@ -676,6 +673,31 @@ def _held_values(mag: np.ndarray | None, n: int) -> np.ndarray:
     return np.where((last >= 0)[:, None], mag[np.maximum(last, 0)], 0.0)
 
 
+# ------------------------------------------------------------------------------------- on the wire
+def raw_imu_counts(x: np.ndarray, unit: float = G) -> np.ndarray:
+    """RAW_IMU's int16 counts of an accelerometer (``unit`` g: milli-g) or gyro (``unit`` 1: milli-rad/s)."""
+    return np.clip(np.round(np.asarray(x) / unit * 1000.0), -32768, 32767).astype(int)
+
+
+def velocity_cm_s(v_ned_m_s: np.ndarray) -> np.ndarray:
+    """GLOBAL_POSITION_INT's int16 velocity, cm/s."""
+    return np.clip(np.round(np.asarray(v_ned_m_s, dtype=float) * 100.0), -32768, 32767).astype(int)
+
+
+def as_sent(source: SampleSource, autopilot: str):
+    """Gyro, specific force and velocity as the bridge decodes them from what this autopilot sends: RAW_IMU's
+    milli-units and GLOBAL_POSITION_INT's cm/s are what gyrovert gets over the link, so the offline replay
+    that the link is compared with must run on them too (HIGHRES_IMU carries floats)."""
+    gyro, accel = source.gyro_rad_s, source.accel_m_s2
+    if autopilot == "ardupilot":
+        gyro, accel = raw_imu_counts(gyro, 1.0) / 1000.0, raw_imu_counts(accel) / 1000.0 * G
+    vel = source.vel_ned_m_s
+    if vel is not None:
+        finite = np.all(np.isfinite(vel), axis=1)
+        vel = np.where(finite[:, None], velocity_cm_s(np.where(finite[:, None], vel, 0.0)) / 100.0, np.nan)
+    return gyro, accel, vel
+
+
 # ---------------------------------------------------------------------------------------- scoring
 def score(report: FlightReport, source: SampleSource, params=None, *, after_s: float | None = None) -> dict:
     """Inclination error (deg) of gyrovert through MAVLink, of the same samples replayed offline, and of
@@ -696,9 +718,10 @@ def score(report: FlightReport, source: SampleSource, params=None, *, after_s: f
     # VFR_HUD (no time field) with the latest IMU sample sent at or before it, GLOBAL_POSITION_INT (its
     # time_boot_ms) with the first IMU sample sent at or after it
     n = len(source)
+    gyro_sent, accel_sent, vel_sent = as_sent(source, report.autopilot)
     airspeed, vel = np.full(n, np.nan), np.full((n, 3), np.nan)
     for aid_idx, values, out_arr, latest in ((report.airspeed_idx, source.airspeed_m_s, airspeed, True),
-                                             (report.velocity_idx, source.vel_ned_m_s, vel, False)):
+                                             (report.velocity_idx, vel_sent, vel, False)):
         if values is None or len(aid_idx) == 0 or len(sent) == 0:
             continue
         if latest:
@@ -708,7 +731,7 @@ def score(report: FlightReport, source: SampleSource, params=None, *, after_s: f
             pos = np.searchsorted(sent, aid_idx, side="left")
             ok = pos < len(sent)
         out_arr[sent[pos[ok]]] = values[aid_idx[ok]]
-    offline = estimate(source.t_s[sent], source.gyro_rad_s[sent], source.accel_m_s2[sent], params,
+    offline = estimate(source.t_s[sent], gyro_sent[sent], accel_sent[sent], params,
                        airspeed_m_s=airspeed[sent], vel_ned_m_s=vel[sent])
     pos = np.searchsorted(sent, idx[keep])
     pos = np.clip(pos, 0, max(len(sent) - 1, 0))

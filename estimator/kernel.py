@@ -1129,12 +1129,13 @@ def _restart_low_pass(s, lx: float, ly: float, lz: float) -> None:
 
 def _norm_error(s, aided: bool) -> float:
     """The gate's norm statistic once converged: unaided, the low-pass's norm (the measured one would close the
-    gate on every shake of a hand, which the low-pass averages out). Velocity-aided, the intervals' mean over
-    :func:`_aided_norm_mean_s`, whose GNSS noise that window bounds: the low-pass takes each interval's
-    ``sqrt(2) sigma_v / T`` of differenced-fix noise at a rate-dependent share, and at 10 Hz its mean
-    ``| |l| - g |`` alone closed the gate in a hover (the suite's F450/hover/2 at 10 Hz: 0.69 m/s^2 against
-    0.16 at 5 Hz, threshold 0.5)."""
-    return s[S_RAWN] if aided else s[S_NERR]
+    gate on every shake of a hand, which the low-pass averages out). Velocity-aided, the smaller of that and the
+    intervals' mean over :func:`_aided_norm_mean_s`: each alone fails somewhere. The low-pass takes each
+    interval's ``sqrt(2) sigma_v / T`` of differenced-fix noise at a share that grows with the fix rate (at 10
+    Hz its mean ``| |l| - g |`` alone closed the gate on the ground: the suite's F450/hover/2, 0.69 m/s^2 against
+    0.16 at 5 Hz, threshold 0.5); the intervals' mean, before a heading, holds every horizontal acceleration
+    (alone, it kept the gate closed 11 % of the 2.9-Hz 40-min tlog instead of 8 %: 3.80 -> 3.97 deg)."""
+    return min(s[S_RAWN], s[S_NERR]) if aided else s[S_NERR]
 
 
 def _gate_reopen(s, c, dt: float, phi: float, lx: float, ly: float, lz: float, aided: bool):

@@ -1082,8 +1082,8 @@ def _norm_test(s, c, dt: float, lx: float, ly: float, lz: float, mean_s: float =
 def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: float, ly: float,
           lz: float, turn: bool, aided: bool):
     """5. Gate: prolonged acceleration -> gyro only, with the recovery rule (module docstring). Returns
-    (gated, recovery, restarted): ``restarted`` when the low-pass was restarted from this sample. Velocity-aided
-    (``aided``) the norm statistic is the velocity intervals' own (:func:`_norm_error`)."""
+    (gated, recovery, restarted): ``restarted`` when the low-pass was restarted from this sample. ``aided``
+    (velocity-aided) picks the norm statistic (:func:`_norm_error`)."""
     kg = dt / (c.gate_window_s + dt)
     s[S_NERR] += kg * (abs(un - c.gravity_m_s2) - s[S_NERR])
     gated = s[S_GATED] > 0.5

@@ -944,16 +944,22 @@ def _gsf_heading(s, c, dt_j: float, vn: float, ve: float) -> None:
     psi, var = gsf_yaw(s, b)
     if var >= GSF_YAW_SIGMA_OK_RAD * GSF_YAW_SIGMA_OK_RAD:
         return
-    bn, be = gsf_tilt(s, b, psi)
-    half = 0.5 * psi
-    aw, ax, ay, az = multiply(math.cos(half), 0.0, 0.0, math.sin(half), s[S_AW], s[S_AX], s[S_AY], s[S_AZ])
-    tw, tx, ty, tz = rotation_vector_to_quat(be / g, -bn / g, 0.0)  # b = (-g e_e, g e_n): the tilt it leaves
-    aw, ax, ay, az = renormalize(*multiply(tw, tx, ty, tz, aw, ax, ay, az))
+    aw, ax, ay, az = _gsf_attitude(s, g, psi)
     if _windows_agree(s, c, aw, ax, ay, az):
         _restart_from(s, c, aw, ax, ay, az)
         s[S_HEAD_KNOWN] = 1.0
         s[S_HEAD_CONF] = 1.0
         gsf_stop(s, b)
+
+
+def _gsf_attitude(s, g: float, psi: float):
+    """``q_A`` as the Gaussian sum has it: turned by its yaw ``psi`` about NED z, then by the tilt its weighted
+    tilt state leaves (``b = g (-e_E, e_N)``, so ``e = (b_E, -b_N) / g``)."""
+    bn, be = gsf_tilt(s, S_GSF, psi)
+    half = 0.5 * psi
+    aw, ax, ay, az = multiply(math.cos(half), 0.0, 0.0, math.sin(half), s[S_AW], s[S_AX], s[S_AY], s[S_AZ])
+    tw, tx, ty, tz = rotation_vector_to_quat(be / g, -bn / g, 0.0)
+    return renormalize(*multiply(tw, tx, ty, tz, aw, ax, ay, az))
 
 
 def _window_tolerance(c) -> float:

@@ -161,3 +161,38 @@ def test_a_dash_with_a_gnss_dropout_right_after_it():
     during = (t >= 11.0) & (t < 15.0)
     assert ((est.status[during] & Status.VELOCITY_OBSERVER) > 0).all(), "the observer should run from before it"
     assert err[t >= 10.0].max() < 1.5, f"tilt {err[t >= 10.0].max():.2f} deg from 10 s on (3.0 before)"
+
+
+def test_a_models_predict_and_update_are_the_kalman_filters_equations():
+    """One model's 5 x 5 covariance through a prediction and a fix, against numpy: ``F P F^T + Q`` with
+    ``F = I + [[0, 0, -re, T, 0], [0, 0, rn, 0, T], 0, 0, 0]``, then ``K = P H^T (H P H^T + R)^-1`` with
+    ``H = [I2 0]``, the state moved by ``K y`` and ``P <- (I - K H) P``."""
+    rng = np.random.default_rng(11)
+    a = rng.normal(size=(G.G_X, G.G_X))
+    p0 = a @ a.T + np.eye(G.G_X)
+    x0 = np.array([0.3, -0.2, 0.7, 0.05, -0.1])
+    s = [0.0] * G.GSF_SIZE
+    m = G.G_M
+    s[m:m + G.G_X] = x0.tolist()
+    s[m + G.G_P:m + G.G_P + G.G_X * G.G_X] = p0.ravel().tolist()
+    s[m + G.G_W] = 1.0
+    mn, me, dt, q_v, q_psi, q_b = 0.4, -0.3, 0.2, 0.01, 0.002, 0.003
+    G._predict(s, m, mn, me, dt, q_v, q_psi, q_b)
+    rn = math.cos(x0[2]) * mn - math.sin(x0[2]) * me
+    re = math.sin(x0[2]) * mn + math.cos(x0[2]) * me
+    f = np.eye(G.G_X)
+    f[0, 2], f[0, 3], f[1, 2], f[1, 4] = -re, dt, rn, dt
+    p1 = f @ p0 @ f.T + np.diag([q_v, q_v, q_psi, q_b, q_b])
+    x1 = x0 + np.array([rn + x0[3] * dt, re + x0[4] * dt, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(np.array(s[m + G.G_P:m + G.G_P + 25]).reshape(5, 5), p1, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(s[m:m + G.G_X], x1, rtol=1e-12, atol=1e-12)
+    z, r = np.array([1.1, -0.4]), 0.04
+    G._update(s, m, z[0], z[1], r)
+    h = np.zeros((2, G.G_X))
+    h[0, 0] = h[1, 1] = 1.0
+    k = p1 @ h.T @ np.linalg.inv(h @ p1 @ h.T + r * np.eye(2))
+    x2 = x1 + k @ (z - h @ x1)
+    x2[2] = x2[2] - 2.0 * math.pi * math.floor((x2[2] + math.pi) / (2.0 * math.pi))
+    p2 = (np.eye(G.G_X) - k @ h) @ p1
+    np.testing.assert_allclose(np.array(s[m + G.G_P:m + G.G_P + 25]).reshape(5, 5), p2, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(s[m:m + G.G_X], x2, rtol=1e-10, atol=1e-12)

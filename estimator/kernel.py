@@ -1200,8 +1200,9 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     pwx, pwy, pwz = s[S_WX], s[S_WY], s[S_WZ]
     iw, ix, iy, iz, wx, wy, wz = _gyro_path(s, dt, gx, gy, gz)
     qw, qx, qy, qz = multiply(s[S_AW], s[S_AX], s[S_AY], s[S_AZ], iw, ix, iy, iz)
-    gsf_step_error(s, S_GSF, dt, (wx - pwx) ** 2 + (wy - pwy) ** 2 + (wz - pwz) ** 2,
-                   (ax - s[S_PFX]) ** 2 + (ay - s[S_PFY]) ** 2 + (az - s[S_PFZ]) ** 2)
+    if gsf_active(s, S_GSF):
+        gsf_step_error(s, S_GSF, dt, (wx - pwx) ** 2 + (wy - pwy) ** 2 + (wz - pwz) ** 2,
+                       (ax - s[S_PFX]) ** 2 + (ay - s[S_PFY]) ** 2 + (az - s[S_PFZ]) ** 2)
     _set3(s, S_PFX, ax, ay, az)
 
     # 2. aiding: remove the known kinematic acceleration from the specific force

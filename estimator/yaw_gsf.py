@@ -110,10 +110,10 @@ def gsf_step_error(s, b: int, dt: float, dw2: float, df2: float) -> None:
     """One IMU step of ``dt`` whose rate and specific force changed by ``sqrt(dw2)`` rad/s and ``sqrt(df2)`` m/s^2
     from the previous sample's: how they went in between is not known, so the step adds up to half their change
     times the step to the attitude and velocity errors (as in the velocity observer). Nothing at 200 Hz; at the
-    2.6-Hz IMU of a telemetry log, a manoeuvre's steps are what the interval's specific force is worth."""
-    if s[b + G_ACTIVE] > 0.5:
-        s[b + G_QT] += 0.25 * dt * dt * dw2
-        s[b + G_QF] += 0.25 * dt * dt * df2
+    2.6-Hz IMU of a telemetry log, a manoeuvre's steps are what the interval's specific force is worth. Called
+    while the sum runs only (the caller checks, so a step without it costs nothing)."""
+    s[b + G_QT] += 0.25 * dt * dt * dw2
+    s[b + G_QF] += 0.25 * dt * dt * df2
 
 
 def gsf_fix(s, b: int, c, mn: float, me: float, dt_j: float, zn: float, ze: float) -> None:

@@ -415,7 +415,7 @@ class VirtualFlightController:
         g, a = self.source.gyro_rad_s[i], self.source.accel_m_s2[i]
         if self.autopilot == "ardupilot":
             acc, gyr = raw_imu_counts(a), raw_imu_counts(g, 1.0)
-            mag = np.clip(np.round(self._mag[i] * 1000.0), -32768, 32767).astype(int).tolist()  # milligauss
+            mag = raw_imu_counts(self._mag[i], 1.0).tolist()  # milligauss
             return self._pack(ml.MAVLink_raw_imu_message(self._time_usec(ts), *acc.tolist(), *gyr.tolist(),
                                                          *mag, 0, 0))
         m = self._mag[i]
@@ -675,7 +675,8 @@ def _held_values(mag: np.ndarray | None, n: int) -> np.ndarray:
 
 # ------------------------------------------------------------------------------------- on the wire
 def raw_imu_counts(x: np.ndarray, unit: float = G) -> np.ndarray:
-    """RAW_IMU's int16 counts of an accelerometer (``unit`` g: milli-g) or gyro (``unit`` 1: milli-rad/s)."""
+    """RAW_IMU's int16 counts of an accelerometer (``unit`` g: milli-g), gyro or magnetometer (``unit`` 1:
+    milli-rad/s, milligauss)."""
     return np.clip(np.round(np.asarray(x) / unit * 1000.0), -32768, 32767).astype(int)
 
 

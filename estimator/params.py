@@ -253,9 +253,11 @@ class FilterParams:
     more in flight; ArduPilot's EKF3 uses the same 0.3 (EK3_VELNE_M_NSE)."""
 
     imu_scale_error: float = 0.01
-    """Velocity observer: scale-factor plus misalignment uncertainty of the calibrated IMU (fraction). The
-    rate and specific-force errors it causes, ``k |omega|`` and ``k |f|``, are treated as noise correlated over
-    1 s. Default 0.01: MEMS data sheets give +-0.5 % sensitivity and +-0.5-1 % cross-axis after calibration."""
+    """Velocity observer: scale-factor plus misalignment uncertainty of the calibrated IMU (fraction): the
+    size of the rate error ``|k omega| / |omega|`` and of the specific-force error ``k |f|``. The gyro's three
+    scale factors are states with a prior of ``k / sqrt(3)`` each; the specific-force error is treated as noise
+    correlated over 1 s. 0 says the IMU is exactly calibrated. Default 0.01: MEMS data sheets give +-0.5 %
+    sensitivity and +-0.5-1 % cross-axis after calibration."""
 
     gyro_bias_walk_rad_s_sqrt_s: float = 3e-5
     """Velocity observer: random walk of the gyro bias (rad/s/sqrt(s)). Default 3e-5: a bias instability of

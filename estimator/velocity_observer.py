@@ -1,19 +1,21 @@
 """The velocity-aided observer: an error-state Kalman filter on attitude, NED velocity, gyro bias, the GNSS
-latency and the accelerometer bias, run beside the gated filter whenever GNSS velocity arrives (theory sec. 6).
+latency, the accelerometer bias and the gyro scale factors, run beside the gated filter whenever GNSS velocity
+arrives (theory sec. 6).
 
 Why a second filter: with GNSS velocity, gravity in NED is known as ``dv/dt - f_ned``; fused as a velocity
 measurement it makes the whole attitude observable (heading too, whenever the horizontal acceleration is not
 zero) and the gyro bias an integral state, without any acceleration gate: the "acceleration" is measured,
 not rejected. The gains follow from the noise (the covariance), not from time constants fitted on a trial.
 
-Error state (13): ``dtheta`` (rad, NED, the attitude error on the left: ``R_true = (I + [dtheta x]) R``),
+Error state (16): ``dtheta`` (rad, NED, the attitude error on the left: ``R_true = (I + [dtheta x]) R``),
 ``dv`` (m/s, NED), ``db`` (rad/s, body FRD gyro bias), ``dL`` (s, GNSS latency), ``dba`` (m/s^2, body FRD
-accelerometer bias). Continuous model:
+accelerometer bias), ``dk`` (the gyro's scale-factor errors, per axis; the rate is read as
+``omega_i = (gyro_i - bias_i) / (1 + k_i)``). Continuous model (eq. 10):
 
-* ``dtheta' = -R db + w_g`` (gyro noise; its density grows with ``imu_scale_error * |omega|``),
+* ``dtheta' = -R (db + diag(omega) dk) + w_g`` (gyro noise),
 * ``dv' = -[(R f) x] dtheta - R dba + w_a`` (accelerometer noise; grows with ``imu_scale_error * (|f| - g)``:
   the scale error on the 1 g at rest is a constant offset, which no velocity can tell from tilt, not a noise),
-* ``db' = w_b`` (bias random walk), ``dL' = 0``, ``dba' = w_ba`` (bias random walk).
+* ``db' = w_b`` (bias random walk), ``dL' = 0``, ``dba' = w_ba`` (bias random walk), ``dk' = 0``.
 
 Why the accelerometer bias is a state (theory sec. 6): held at one attitude, a horizontal bias ``b``
 and a tilt error ``b / g`` give the same velocities, so an observer without it leaves ``b / g`` in its tilt
@@ -23,10 +25,22 @@ its prior and the covariance says the tilt is not better than the bias. The esti
 observer stops for lack of fixes and restarts (it is the sensor's, not the alignment's), and dropped when the
 observer stops on rejected fixes (an inconsistent state).
 
+Why the gyro scale factors are states: a scale error ``k`` is a rate error ``k omega`` that lasts as long as the
+rate does. Treated as noise (as before), it let the attitude follow but not the bias, so a steady 60-deg turn
+kept a rate error of 0.1-0.2 deg/s that the bias state, believing itself known to a few hundredths, learnt over
+tens of seconds, with 0.5-0.7 deg of tilt error in the meantime. As states, the rate error is known to come
+with the rate: each turn entry and roll reversal is a measurement of ``k``. The prior is ``imu_scale_error /
+sqrt(3)`` per axis (``imu_scale_error`` is the size of the whole rate error ``|k omega| / |omega|``), kept and
+dropped like the accelerometer bias's. The misalignments (the off-diagonal terms) are not states: with an
+accelerometer bias beside them, S-turns do not tell them apart (a synthetic flight with a calibrated gyro went
+from 0.06 to 0.21 deg of tilt error with them; ArduPlane SITL 0.40 -> 0.44), while the three scale factors cost
+nothing there (0.06; SITL 0.38).
+
 The covariance is propagated every ``O_COV_STEP_S`` (not per sample: the transition over the step is built
 from the integrals of ``R dt`` and ``R f dt``, exact to first order, so the cost does not grow with the IMU
-rate). A fix ``z`` stamped ``t`` measures the velocity at ``t - L``: the predicted value is read from a ring
-buffer of the velocity increments, ``v(t - L) = v(t) - (C(t) - C(t - L))``; the measurement model is
+rate; the scale factors' block from ``int R[k, i] omega_i dt``). A fix ``z`` stamped ``t`` measures the
+velocity at ``t - L``: the predicted value is read from a ring buffer of the velocity increments,
+``v(t - L) = v(t) - (C(t) - C(t - L))``; the measurement model is
 ``z = v(t - L) + dv + [dV_f x] dtheta - a(t - L) dL`` with ``dV_f`` the specific force integrated since
 ``t - L`` and ``a`` the acceleration then (the latency error shifts the fix along the acceleration). So a
 late fix is compared with the velocity it measured, and the latency itself is estimated (observable while
@@ -47,35 +61,39 @@ import math
 
 from .quaternion import multiply, renormalize, rotate_body_to_earth, rotation_vector_to_quat
 
-N_ERR = 13
-"""Error-state size: dtheta (3), dv (3), db (3), dL (1), dba (3)."""
+N_ERR = 16
+"""Error-state size: dtheta (3), dv (3), db (3), dL (1), dba (3), dk (3)."""
+N_S = 13
+"""Index of the gyro scale-factor errors ``dk`` (x, y, z)."""
 O_ACTIVE = 0
 O_QW = 1  # attitude body FRD -> NED (4)
 O_VN = 5  # velocity NED (3), m/s
 O_BX = 8  # gyro bias (3), rad/s
 O_L = 11  # GNSS latency estimate, s
 O_CN = 12  # cumulative velocity increment integral of (R f + g) dt (3), m/s
-O_IT = 15  # covariance step accumulators: time, int R dt (9), int R f dt (3), int |omega|^2 dt, int |f|^2 dt
+O_IT = 15  # covariance step accumulators: time, int R dt (9), int R f dt (3), int (|f| - g)^2 dt,
 O_IR = 16
 O_IF = 25
-O_W2 = 28
-O_F2 = 29
-O_LAST_OK_T = 30  # time of the last accepted fix
-O_NIS = 31  # normalised innovation squared of the last fix
-O_N_FIX = 32  # fixes accepted since the start
-O_N_REJ = 33  # fixes rejected since the start
-O_RB_HEAD = 34  # ring buffer: index of the newest entry, entries held, time of the newest
-O_RB_COUNT = 35
-O_RB_T = 36
-O_PW = 37  # the previous sample's body rate (3, rad/s) and specific force (3, m/s^2); the sample period (s)
-O_PF = 40
-O_PDT = 43
-O_BA = 44  # accelerometer bias (3), m/s^2, body FRD; kept across a restart
-O_P = 47  # covariance (13 x 13, row-major); left as it was when the observer stops (the bias's variances
+O_F2 = 28
+O_IRW = 29  # int R[k, i] omega_i dt (9, index 3 k + i): the scale factors' block of the transition
+O_ACC_END = O_IRW + 9
+O_LAST_OK_T = 38  # time of the last accepted fix
+O_NIS = 39  # normalised innovation squared of the last fix
+O_N_FIX = 40  # fixes accepted since the start
+O_N_REJ = 41  # fixes rejected since the start
+O_RB_HEAD = 42  # ring buffer: index of the newest entry, entries held, time of the newest
+O_RB_COUNT = 43
+O_RB_T = 44
+O_PW = 45  # the previous sample's body rate (3, rad/s) and specific force (3, m/s^2); the sample period (s)
+O_PF = 48
+O_PDT = 51
+O_BA = 52  # accelerometer bias (3), m/s^2, body FRD; kept across a restart
+O_SG = 55  # gyro scale-factor errors (3, fraction): measured rate_i = (1 + k_i) omega_i + bias_i; kept likewise
+O_P = 58  # covariance (16 x 16, row-major); left as it was when the observer stops (the sensor errors' variances
 # carry over to the next start; zero: never estimated, the prior)
-O_A = O_P + N_ERR * N_ERR  # scratch: Phi P (13 x 13), then P H^T (13 x 3) and the gain (13 x 3)
-O_E = O_A + N_ERR * N_ERR  # scratch: the transition's blocks E_tb, E_vt, E_vb (3 x 3 each)
-O_H = O_E + 27  # scratch: H's dtheta block (3 x 3) and its dL column (3)
+O_A = O_P + N_ERR * N_ERR  # scratch: Phi P (16 x 16), then P H^T (16 x 3) and the gain (16 x 3)
+O_E = O_A + N_ERR * N_ERR  # scratch: the transition's blocks E_tb, E_vt, E_vb, E_tk, E_vk (3 x 3 each)
+O_H = O_E + 45  # scratch: H's dtheta block (3 x 3) and its dL column (3)
 O_RB = O_H + 12  # ring buffer: RB_N entries of (t, Cn, Ce, Cd)
 RB_N = 48
 OBS_SIZE = O_RB + 4 * RB_N
@@ -98,11 +116,15 @@ def obs_stop(s, b: int) -> None:
     s[b + O_ACTIVE] = 0.0
 
 
-def _forget_accel_bias(s, b: int) -> None:
-    """Back to the prior: zero bias, and zero variances (the next start takes ``accel_bias_sigma_m_s2``)."""
+def _forget_sensor_errors(s, b: int) -> None:
+    """Back to the priors: zero accelerometer bias and gyro scale factors, and zero variances (the next
+    start takes ``accel_bias_sigma_m_s2`` and ``imu_scale_error``)."""
     for i in range(3):
         s[b + O_BA + i] = 0.0
         s[b + O_P + (10 + i) * (N_ERR + 1)] = 0.0
+    for i in range(3):
+        s[b + O_SG + i] = 0.0
+        s[b + O_P + (N_S + i) * (N_ERR + 1)] = 0.0
 
 
 def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float, bx: float, by: float,
@@ -116,6 +138,9 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     well as when the observer stopped (the prior ``accel_bias_sigma_m_s2`` at the first start)."""
     prior_ba = c.accel_bias_sigma_m_s2 * c.accel_bias_sigma_m_s2
     var_ba = (s[b + O_P + 10 * (N_ERR + 1)], s[b + O_P + 11 * (N_ERR + 1)], s[b + O_P + 12 * (N_ERR + 1)])
+    prior_sg = c.imu_scale_error * c.imu_scale_error / 3.0
+    var_sg = (s[b + O_P + N_S * (N_ERR + 1)], s[b + O_P + (N_S + 1) * (N_ERR + 1)],
+              s[b + O_P + (N_S + 2) * (N_ERR + 1)])
     s[b + O_L] = latency_s
     s[b + O_ACTIVE] = 1.0
     s[b + O_QW] = qw
@@ -144,6 +169,10 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
         s[d + (10 + i) * (N_ERR + 1)] = min(var_ba[i], prior_ba) if var_ba[i] > 0.0 else prior_ba
         if prior_ba <= 0.0:
             s[b + O_BA + i] = 0.0
+    for i in range(3):
+        s[d + (N_S + i) * (N_ERR + 1)] = min(var_sg[i], prior_sg) if var_sg[i] > 0.0 else prior_sg
+        if prior_sg <= 0.0:
+            s[b + O_SG + i] = 0.0
     s[d + 2 * (N_ERR + 1)] = O_START_YAW_SIGMA_RAD * O_START_YAW_SIGMA_RAD
     s[d + 9 * (N_ERR + 1)] = (0.5 * c.gnss_max_latency_s) ** 2
 
@@ -171,9 +200,12 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
                   az: float) -> None:
     """One IMU sample: attitude by the gyro, velocity by the rotated specific force plus gravity; the
     covariance every ``O_COV_STEP_S``; the ring buffer every ``_rb_spacing``."""
-    wx = gx - s[b + O_BX]
-    wy = gy - s[b + O_BX + 1]
-    wz = gz - s[b + O_BX + 2]
+    ux = gx - s[b + O_BX]
+    uy = gy - s[b + O_BX + 1]
+    uz = gz - s[b + O_BX + 2]
+    wx = ux / (1.0 + s[b + O_SG])
+    wy = uy / (1.0 + s[b + O_SG + 1])
+    wz = uz / (1.0 + s[b + O_SG + 2])
     ax -= s[b + O_BA]
     ay -= s[b + O_BA + 1]
     az -= s[b + O_BA + 2]
@@ -209,7 +241,11 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
     s[b + O_IF] += fn * dt
     s[b + O_IF + 1] += fe * dt
     s[b + O_IF + 2] += fd * dt
-    s[b + O_W2] += (wx * wx + wy * wy + wz * wz) * dt
+    for k in range(3):  # int R[k, i] omega_i dt
+        m = b + O_IRW + 3 * k
+        s[m] += r[3 * k] * wx * dt
+        s[m + 1] += r[3 * k + 1] * wy * dt
+        s[m + 2] += r[3 * k + 2] * wz * dt
     f_dyn = math.sqrt(ax * ax + ay * ay + az * az) - c.gravity_m_s2
     s[b + O_F2] += f_dyn * f_dyn * dt
     _step_error(s, b, dt, wx, wy, wz, ax, ay, az)
@@ -306,9 +342,16 @@ def _propagate_covariance(s, b: int, c) -> None:
             for m in range(3):
                 acc += sk[3 * i + m] * s[b + O_IR + 3 * m + k]
             s[e + 18 + 3 * i + k] = 0.5 * acc
+    for i in range(3):  # E_tk = -int R diag(omega), E_vk = [int R f x] int R diag(omega) / 2
+        for k in range(3):
+            s[e + 27 + 3 * i + k] = -s[b + O_IRW + 3 * i + k]
+            acc = 0.0
+            for m in range(3):
+                acc += sk[3 * i + m] * s[b + O_IRW + 3 * m + k]
+            s[e + 36 + 3 * i + k] = 0.5 * acc
     _phi_p_phi(s, b)
     k2 = c.imu_scale_error * c.imu_scale_error * O_CORRELATION_S
-    q_t = c.observer_gyro_noise_rad_sqrt_s ** 2 * it + k2 * s[b + O_W2]
+    q_t = c.observer_gyro_noise_rad_sqrt_s ** 2 * it
     q_v = c.observer_accel_noise_m_s_sqrt_s ** 2 * it + k2 * s[b + O_F2]
     q_b = c.gyro_bias_walk_rad_s_sqrt_s ** 2 * it
     q_ba = c.accel_bias_walk_m_s2_sqrt_s ** 2 * it if c.accel_bias_sigma_m_s2 > 0.0 else 0.0
@@ -317,7 +360,7 @@ def _propagate_covariance(s, b: int, c) -> None:
         s[b + O_P + (3 + i) * (N_ERR + 1)] += q_v
         s[b + O_P + (6 + i) * (N_ERR + 1)] += q_b
         s[b + O_P + (10 + i) * (N_ERR + 1)] += q_ba
-    for i in range(O_IT, O_F2 + 1):
+    for i in range(O_IT, O_ACC_END):
         s[b + i] = 0.0
 
 
@@ -337,6 +380,8 @@ def _phi_p_phi(s, b: int) -> None:
                 acc_t += s[e + 3 * i + k] * s[p + (6 + k) * n + j]
                 acc_v += (s[e + 9 + 3 * i + k] * s[p + k * n + j] + s[e + 18 + 3 * i + k] * s[p + (6 + k) * n + j]
                           + s[e + 3 * i + k] * s[p + (10 + k) * n + j])
+                acc_t += s[e + 27 + 3 * i + k] * s[p + (N_S + k) * n + j]
+                acc_v += s[e + 36 + 3 * i + k] * s[p + (N_S + k) * n + j]
             s[a + i * n + j] += acc_t
             s[a + (3 + i) * n + j] += acc_v
     for i in range(n):  # P = A (I + E)^T: columns 0-2 and 3-5 change
@@ -349,6 +394,8 @@ def _phi_p_phi(s, b: int) -> None:
                 acc_t += s[a + i * n + 6 + k] * s[e + 3 * j + k]
                 acc_v += (s[a + i * n + k] * s[e + 9 + 3 * j + k] + s[a + i * n + 6 + k] * s[e + 18 + 3 * j + k]
                           + s[a + i * n + 10 + k] * s[e + 3 * j + k])
+                acc_t += s[a + i * n + N_S + k] * s[e + 27 + 3 * j + k]
+                acc_v += s[a + i * n + N_S + k] * s[e + 36 + 3 * j + k]
             s[p + i * n + j] += acc_t
             s[p + i * n + 3 + j] += acc_v
     for i in range(n):  # keep it symmetric
@@ -386,7 +433,7 @@ def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float) -> bool:
         s[b + O_N_REJ] += 1.0
         if t - s[b + O_LAST_OK_T] > c.aiding_timeout_s:
             obs_stop(s, b)
-            _forget_accel_bias(s, b)
+            _forget_sensor_errors(s, b)
         return False
     _apply_gain(s, b, c, inv, yn, ye, yd)
     s[b + O_LAST_OK_T] = t
@@ -511,9 +558,12 @@ def _apply_gain(s, b: int, c, inv, yn: float, ye: float, yd: float) -> None:
             s[b + O_BX + i - 6] = _o_clip(s[b + O_BX + i - 6] + d, -c.bias_limit_rad_s, c.bias_limit_rad_s)
         elif i == 9:
             s[b + O_L] = _o_clip(s[b + O_L] + d, 0.0, 1.5 * c.gnss_max_latency_s)
-        else:  # a bias beyond 4 sigma of its prior is not a bias
+        elif i < N_S:  # a bias beyond 4 sigma of its prior is not a bias
             lim = 4.0 * c.accel_bias_sigma_m_s2
             s[b + O_BA + i - 10] = _o_clip(s[b + O_BA + i - 10] + d, -lim, lim)
+        else:  # nor a scale error
+            lim = 4.0 * c.imu_scale_error / math.sqrt(3.0)
+            s[b + O_SG + i - N_S] = _o_clip(s[b + O_SG + i - N_S] + d, -lim, lim)
     dw, dx_, dy, dz = rotation_vector_to_quat(_gain_times(s, kk, 0, yn, ye, yd), _gain_times(s, kk, 1, yn, ye, yd),
                                               _gain_times(s, kk, 2, yn, ye, yd))
     qw, qx, qy, qz = renormalize(*multiply(dw, dx_, dy, dz, s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2],

@@ -33,21 +33,25 @@ def test_covariance_step_is_phi_p_phi_transposed_plus_noise():
     s[b + V.O_P:b + V.O_P + n * n] = p0.ravel().tolist()
     int_r = rng.normal(size=(3, 3)) * 0.02
     int_f = rng.normal(size=3) * 0.2
+    int_rw = rng.normal(size=(3, 3)) * 0.01  # int R[k, i] omega_i dt
     s[b + V.O_IT] = 0.02
     s[b + V.O_IR:b + V.O_IR + 9] = int_r.ravel().tolist()
     s[b + V.O_IF:b + V.O_IF + 3] = int_f.tolist()
+    s[b + V.O_IRW:b + V.O_IRW + 9] = int_rw.ravel().tolist()
     V._propagate_covariance(s, b, c)
     phi = np.eye(n)
     phi[0:3, 6:9] = -int_r
     phi[3:6, 0:3] = -_skew(int_f)
     phi[3:6, 6:9] = 0.5 * _skew(int_f) @ int_r
     phi[3:6, 10:13] = -int_r  # the accelerometer bias, rotated into NED
+    phi[0:3, V.N_S:] = -int_rw  # the gyro scale factors: a rate error diag(omega) dk, like a bias
+    phi[3:6, V.N_S:] = 0.5 * _skew(int_f) @ int_rw
     expected = phi @ p0 @ phi.T
     q_t = c.observer_gyro_noise_rad_sqrt_s ** 2 * 0.02
     q_v = c.observer_accel_noise_m_s_sqrt_s ** 2 * 0.02
     q_b = c.gyro_bias_walk_rad_s_sqrt_s ** 2 * 0.02
     q_ba = c.accel_bias_walk_m_s2_sqrt_s ** 2 * 0.02
-    expected += np.diag([q_t] * 3 + [q_v] * 3 + [q_b] * 3 + [0.0] + [q_ba] * 3)
+    expected += np.diag([q_t] * 3 + [q_v] * 3 + [q_b] * 3 + [0.0] + [q_ba] * 3 + [0.0] * 3)
     got = np.array(s[b + V.O_P:b + V.O_P + n * n]).reshape(n, n)
     np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-12)
     assert s[b + V.O_IT] == 0.0  # the accumulators restart
@@ -160,6 +164,36 @@ def test_an_accelerometer_bias_is_learnt_in_turns_and_kept_out_of_the_tilt(bias_
     floor = math.degrees(math.atan(math.hypot(*bias_m_s2[:2]) / 9.80665))
     assert rmse[0.0] > 0.7 * floor, f"without the bias state the tilt should carry b / g: {rmse[0.0]:.2f} deg"
     assert rmse[0.1] < 0.35 * rmse[0.0], f"tilt {rmse[0.1]:.2f} deg with the bias state, {rmse[0.0]:.2f} without"
+
+
+@pytest.mark.parametrize("scale", [(0.008, -0.006, 0.007), (-0.005, 0.010, -0.008)])
+def test_the_gyros_scale_factors_are_learnt_and_kept_out_of_the_tilt(scale):
+    """The same two minutes of S-turns with the gyro's scale factors off by 0.5-1 % per axis. As noise (the
+    observer before, here ``imu_scale_error=0``) the rate error ``k omega`` came and went with every turn and
+    the bias state could not follow it; as states each turn entry and roll reversal measures them. Measured:
+    the tilt 0.063 / 0.074 deg RMSE over the last minute against 0.307 / 0.234 without the states; the x
+    scale factor (the roll axis, the largest rates) 0.79 / -0.56 % for 0.8 / -0.5 %."""
+    src = synthetic_source("turns", duration_s=120.0, seed=0, rate_hz=RATE_HZ, gyro_arw_rad_sqrt_s=2e-4,
+                           accel_vrw_m_s_sqrt_s=2e-3)
+    n = len(src.t_s)
+    vel = np.full((n, 3), np.nan)
+    rng = np.random.default_rng(7)
+    for i in range(0, n - 20, 20):
+        vel[i + 20] = src.vel_ned_m_s[i] + rng.normal(0.0, 0.1, 3)
+    gyro = src.gyro_rad_s * (1.0 + np.asarray(scale))
+    late = src.t_s - src.t_s[0] > 60.0
+    rmse = {}
+    for k in (0.01, 0.0):
+        est = estimate(src.t_s, gyro, src.accel_m_s2, FilterParams(imu_scale_error=k), vel_ned_m_s=vel)
+        err = np.degrees(metrics.inclination_error_rad(est.q, src.q_true))
+        rmse[k] = math.sqrt(np.mean(err[late] ** 2))
+        learnt = np.asarray(est.final_state.memory[K.S_OBS + V.O_SG - K.S_IW:][:3])
+        if k > 0.0:
+            assert abs(learnt[0] - scale[0]) < 0.002, f"x scale factor {learnt[0]:.4f}, flown {scale[0]}"
+            assert np.all(np.sign(learnt) == np.sign(scale)), f"scale factors {learnt}, flown {scale}"
+        else:
+            assert np.all(learnt == 0.0), "imu_scale_error=0 says the gyro is calibrated: no states"
+    assert rmse[0.01] < 0.4 * rmse[0.0], f"tilt {rmse[0.01]:.3f} deg with the states, {rmse[0.0]:.3f} without"
 
 
 def test_the_autopilots_own_velocity_keeps_the_accelerometer_bias_out():

@@ -30,6 +30,7 @@ def coefficients(params: FilterParams) -> K.Coefficients:
                "observer_accel_noise_m_s_sqrt_s": params.observer_accel_noise_m_s_sqrt_s,
                "gnss_max_latency_s": params.resolved_gnss_max_latency_s,
                "accel_bias_sigma_m_s2": params.resolved_accel_bias_sigma_m_s2,
+               "gyro_scale_sigma": params.resolved_gyro_scale_sigma,
                "gyro_bias_sigma_rad_s": params.resolved_gyro_bias_sigma_rad_s}
     values = {}
     for name in K.Coefficients._fields:

@@ -270,6 +270,7 @@ class Coefficients(NamedTuple):
     gyro_bias_walk_rad_s_sqrt_s: float
     gyro_bias_sigma_rad_s: float
     accel_bias_sigma_m_s2: float
+    gyro_scale_sigma: float
     accel_bias_walk_m_s2_sqrt_s: float
     gnss_innovation_gate: float
     observer_gyro_noise_rad_sqrt_s: float

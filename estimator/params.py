@@ -255,9 +255,9 @@ class FilterParams:
     imu_scale_error: float = 0.01
     """Velocity observer: scale-factor plus misalignment uncertainty of the calibrated IMU (fraction): the
     size of the rate error ``|k omega| / |omega|`` and of the specific-force error ``k |f|``. The gyro's three
-    scale factors are states with a prior of ``k / sqrt(3)`` each; the specific-force error is treated as noise
-    correlated over 1 s. 0 says the IMU is exactly calibrated. Default 0.01: MEMS data sheets give +-0.5 %
-    sensitivity and +-0.5-1 % cross-axis after calibration."""
+    scale factors are states (prior ``gyro_scale_sigma``, from this by default); the specific-force error is
+    treated as noise correlated over 1 s. 0 says the IMU is exactly calibrated. Default 0.01: MEMS data
+    sheets give +-0.5 % sensitivity and +-0.5-1 % cross-axis after calibration."""
 
     gyro_bias_walk_rad_s_sqrt_s: float = 3e-5
     """Velocity observer: random walk of the gyro bias (rad/s/sqrt(s)). Default 3e-5: a bias instability of
@@ -281,6 +281,15 @@ class FilterParams:
     and a bias fitted to it learns the autopilot's tilt error (ArduPlane SITL: 0.397 -> 0.487 deg with it).
     Default None."""
 
+    gyro_scale_sigma: float | None = None
+    """Velocity observer: 1-sigma prior of each gyro scale-factor error (fraction; the observer estimates the
+    three, bounded at 4 sigma); 0 keeps them out. None: from the velocity's source, like
+    ``accel_bias_sigma_m_s2``. A raw receiver's velocity: ``imu_scale_error / sqrt(3)`` per axis
+    (``imu_scale_error`` is the size of the whole rate error). The autopilot's own velocity estimate: 0, for the
+    same reason as the accelerometer bias: scale factors fitted to a velocity integrated with the autopilot's
+    attitude learn the autopilot's errors (ArduPlane SITL: 0.276 -> 0.377 deg with them, ArduCopter 0.271 ->
+    0.277; the suite's raw-receiver flights 109 -> 111 of 140 on target). Default None."""
+
     accel_bias_walk_m_s2_sqrt_s: float = 1e-4
     """Velocity observer: random walk of the accelerometer bias (m/s^2/sqrt(s)). Default 1e-4: a bias
     instability of 50 ug (5e-4 m/s^2, the data sheets' class) wandering over tens of seconds; PX4's
@@ -302,6 +311,9 @@ class FilterParams:
             raise ValueError(
                 "give both gyro_arw_rad_sqrt_s and accel_vrw_m_s_sqrt_s (eq. 7 needs the two), or neither"
             )
+        if self.gyro_scale_sigma is not None and not (_finite(self.gyro_scale_sigma) and self.gyro_scale_sigma >= 0.0):
+            raise ValueError(f"gyro_scale_sigma must be a finite scale-factor sigma >= 0, a fraction (or None: from "
+                             f"the source), got {self.gyro_scale_sigma!r}")
         if self.accel_bias_sigma_m_s2 is not None and not (_finite(self.accel_bias_sigma_m_s2)
                                                            and self.accel_bias_sigma_m_s2 >= 0.0):
             raise ValueError(f"accel_bias_sigma_m_s2 must be a finite bias sigma >= 0 in m/s^2 (or None: from the "
@@ -374,6 +386,12 @@ class FilterParams:
         """``accel_bias_sigma_m_s2``, or a raw receiver's :data:`DEFAULT_ACCEL_BIAS_SIGMA_M_S2` when not given."""
         s = self.accel_bias_sigma_m_s2
         return float(s) if s is not None else DEFAULT_ACCEL_BIAS_SIGMA_M_S2
+
+    @property
+    def resolved_gyro_scale_sigma(self) -> float:
+        """``gyro_scale_sigma``, or a raw receiver's ``imu_scale_error / sqrt(3)`` when not given."""
+        s = self.gyro_scale_sigma
+        return float(s) if s is not None else self.imu_scale_error / math.sqrt(3.0)
 
     @property
     def resolved_tau_s(self) -> float:

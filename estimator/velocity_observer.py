@@ -29,12 +29,11 @@ Why the gyro scale factors are states: a scale error ``k`` is a rate error ``k o
 rate does. Treated as noise (as before), it let the attitude follow but not the bias, so a steady 60-deg turn
 kept a rate error of 0.1-0.2 deg/s that the bias state, believing itself known to a few hundredths, learnt over
 tens of seconds, with 0.5-0.7 deg of tilt error in the meantime. As states, the rate error is known to come
-with the rate: each turn entry and roll reversal is a measurement of ``k``. The prior is ``imu_scale_error /
-sqrt(3)`` per axis (``imu_scale_error`` is the size of the whole rate error ``|k omega| / |omega|``), kept and
+with the rate: each turn entry and roll reversal is a measurement of ``k``. The prior is ``gyro_scale_sigma``
+(``imu_scale_error / sqrt(3)`` per axis with a raw receiver's velocity, none with the autopilot's own), kept and
 dropped like the accelerometer bias's. The misalignments (the off-diagonal terms) are not states: with an
 accelerometer bias beside them, S-turns do not tell them apart (a synthetic flight with a calibrated gyro went
-from 0.06 to 0.21 deg of tilt error with them; ArduPlane SITL 0.40 -> 0.44), while the three scale factors cost
-nothing there (0.06; SITL 0.38).
+from 0.06 to 0.21 deg of tilt error with them), while the three scale factors cost nothing there (0.06).
 
 The covariance is propagated every ``O_COV_STEP_S`` (not per sample: the transition over the step is built
 from the integrals of ``R dt`` and ``R f dt``, exact to first order, so the cost does not grow with the IMU
@@ -118,7 +117,7 @@ def obs_stop(s, b: int) -> None:
 
 def _forget_sensor_errors(s, b: int) -> None:
     """Back to the priors: zero accelerometer bias and gyro scale factors, and zero variances (the next
-    start takes ``accel_bias_sigma_m_s2`` and ``imu_scale_error``)."""
+    start takes ``accel_bias_sigma_m_s2`` and ``gyro_scale_sigma``)."""
     for i in range(3):
         s[b + O_BA + i] = 0.0
         s[b + O_P + (10 + i) * (N_ERR + 1)] = 0.0
@@ -138,7 +137,7 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     well as when the observer stopped (the prior ``accel_bias_sigma_m_s2`` at the first start)."""
     prior_ba = c.accel_bias_sigma_m_s2 * c.accel_bias_sigma_m_s2
     var_ba = (s[b + O_P + 10 * (N_ERR + 1)], s[b + O_P + 11 * (N_ERR + 1)], s[b + O_P + 12 * (N_ERR + 1)])
-    prior_sg = c.imu_scale_error * c.imu_scale_error / 3.0
+    prior_sg = c.gyro_scale_sigma * c.gyro_scale_sigma
     var_sg = (s[b + O_P + N_S * (N_ERR + 1)], s[b + O_P + (N_S + 1) * (N_ERR + 1)],
               s[b + O_P + (N_S + 2) * (N_ERR + 1)])
     s[b + O_L] = latency_s
@@ -562,7 +561,7 @@ def _apply_gain(s, b: int, c, inv, yn: float, ye: float, yd: float) -> None:
             lim = 4.0 * c.accel_bias_sigma_m_s2
             s[b + O_BA + i - 10] = _o_clip(s[b + O_BA + i - 10] + d, -lim, lim)
         else:  # nor a scale error
-            lim = 4.0 * c.imu_scale_error / math.sqrt(3.0)
+            lim = 4.0 * c.gyro_scale_sigma
             s[b + O_SG + i - N_S] = _o_clip(s[b + O_SG + i - N_S] + d, -lim, lim)
     dw, dx_, dy, dz = rotation_vector_to_quat(_gain_times(s, kk, 0, yn, ye, yd), _gain_times(s, kk, 1, yn, ye, yd),
                                               _gain_times(s, kk, 2, yn, ye, yd))

@@ -171,8 +171,8 @@ def test_the_gyros_scale_factors_are_learnt_and_kept_out_of_the_tilt(scale):
     """The same two minutes of S-turns with the gyro's scale factors off by 0.5-1 % per axis. As noise (the
     observer before, here ``imu_scale_error=0``) the rate error ``k omega`` came and went with every turn and
     the bias state could not follow it; as states each turn entry and roll reversal measures them. Measured:
-    the tilt 0.063 / 0.074 deg RMSE over the last minute against 0.307 / 0.234 without the states; the x
-    scale factor (the roll axis, the largest rates) 0.79 / -0.56 % for 0.8 / -0.5 %."""
+    the tilt 0.063 / 0.074 deg RMSE over the last minute against 0.303 / 0.232 without the states (``gyro_scale_sigma=0``);
+    the x scale factor (the roll axis, the largest rates) 0.79 / -0.56 % for 0.8 / -0.5 %."""
     src = synthetic_source("turns", duration_s=120.0, seed=0, rate_hz=RATE_HZ, gyro_arw_rad_sqrt_s=2e-4,
                            accel_vrw_m_s_sqrt_s=2e-3)
     n = len(src.t_s)
@@ -183,23 +183,24 @@ def test_the_gyros_scale_factors_are_learnt_and_kept_out_of_the_tilt(scale):
     gyro = src.gyro_rad_s * (1.0 + np.asarray(scale))
     late = src.t_s - src.t_s[0] > 60.0
     rmse = {}
-    for k in (0.01, 0.0):
-        est = estimate(src.t_s, gyro, src.accel_m_s2, FilterParams(imu_scale_error=k), vel_ned_m_s=vel)
+    for k in (None, 0.0):
+        est = estimate(src.t_s, gyro, src.accel_m_s2, FilterParams(gyro_scale_sigma=k), vel_ned_m_s=vel)
         err = np.degrees(metrics.inclination_error_rad(est.q, src.q_true))
         rmse[k] = math.sqrt(np.mean(err[late] ** 2))
         learnt = np.asarray(est.final_state.memory[K.S_OBS + V.O_SG - K.S_IW:][:3])
-        if k > 0.0:
+        if k is None:
             assert abs(learnt[0] - scale[0]) < 0.002, f"x scale factor {learnt[0]:.4f}, flown {scale[0]}"
             assert np.all(np.sign(learnt) == np.sign(scale)), f"scale factors {learnt}, flown {scale}"
         else:
-            assert np.all(learnt == 0.0), "imu_scale_error=0 says the gyro is calibrated: no states"
-    assert rmse[0.01] < 0.4 * rmse[0.0], f"tilt {rmse[0.01]:.3f} deg with the states, {rmse[0.0]:.3f} without"
+            assert np.all(learnt == 0.0), "gyro_scale_sigma=0 says the gyro is calibrated: no states"
+    assert rmse[None] < 0.4 * rmse[0.0], f"tilt {rmse[None]:.3f} deg with the states, {rmse[0.0]:.3f} without"
 
 
-def test_the_autopilots_own_velocity_keeps_the_accelerometer_bias_out():
+def test_the_autopilots_own_velocity_keeps_the_sensor_error_states_out():
     """GLOBAL_POSITION_INT and vehicle_local_position are the autopilot's estimate, integrated with its own
-    attitude: a bias fitted to them learns the autopilot's tilt error (ArduPlane SITL 0.397 -> 0.487 deg), so
-    the readers' source rule turns the state off unless the user set it; a raw receiver's velocity keeps it."""
+    attitude: a bias fitted to them learns the autopilot's tilt error (ArduPlane SITL 0.397 -> 0.487 deg), and
+    so do gyro scale factors (0.276 -> 0.377), so the readers' source rule turns both off unless the user set
+    them; a raw receiver's velocity keeps them."""
     from gyrovert.mavlink_bridge.live.decode import AUTOPILOT_VELOCITY_MAX_LATENCY_S, with_velocity_source
 
     assert FilterParams().resolved_accel_bias_sigma_m_s2 == pytest.approx(0.1)
@@ -211,3 +212,9 @@ def test_the_autopilots_own_velocity_keeps_the_accelerometer_bias_out():
     assert with_velocity_source(FilterParams(), None).resolved_accel_bias_sigma_m_s2 == pytest.approx(0.1)
     with pytest.raises(ValueError, match="accel_bias_sigma_m_s2"):
         FilterParams(accel_bias_sigma_m_s2=-0.1)
+    assert FilterParams().resolved_gyro_scale_sigma == pytest.approx(0.01 / math.sqrt(3.0))
+    assert auto.resolved_gyro_scale_sigma == 0.0
+    assert with_velocity_source(FilterParams(gyro_scale_sigma=0.004),
+                                AUTOPILOT_VELOCITY_MAX_LATENCY_S).resolved_gyro_scale_sigma == 0.004
+    with pytest.raises(ValueError, match="gyro_scale_sigma"):
+        FilterParams(gyro_scale_sigma=math.nan)

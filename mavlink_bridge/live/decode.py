@@ -179,15 +179,18 @@ def with_velocity_source(params, max_latency_s: float | None):
     """``params`` fitted to the velocity's source, each field only where the user left it None:
     ``gnss_max_latency_s`` from ``max_latency_s`` (None: not known, a raw receiver's default stays), and, for
     the autopilot's own estimate (``max_latency_s`` is :data:`AUTOPILOT_VELOCITY_MAX_LATENCY_S`), no
-    accelerometer-bias state in the observer (``accel_bias_sigma_m_s2 = 0``: that velocity was integrated with
-    the autopilot's attitude, and a bias fitted to it learns the autopilot's tilt error)."""
+    accelerometer-bias and no gyro scale-factor states in the observer (``accel_bias_sigma_m_s2 = 0``,
+    ``gyro_scale_sigma = 0``: that velocity was integrated with the autopilot's attitude, and sensor errors
+    fitted to it learn the autopilot's errors)."""
     if max_latency_s is None:
         return params
     changes = {}
     if params.gnss_max_latency_s is None:
         changes["gnss_max_latency_s"] = max_latency_s
-    if params.accel_bias_sigma_m_s2 is None and max_latency_s == AUTOPILOT_VELOCITY_MAX_LATENCY_S:
-        changes["accel_bias_sigma_m_s2"] = 0.0
+    if max_latency_s == AUTOPILOT_VELOCITY_MAX_LATENCY_S:
+        for name in ("accel_bias_sigma_m_s2", "gyro_scale_sigma"):
+            if getattr(params, name) is None:
+                changes[name] = 0.0
     return dataclasses.replace(params, **changes) if changes else params
 
 

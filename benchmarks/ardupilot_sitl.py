@@ -34,7 +34,7 @@ WINDOWS_S = (5.0, 10.0)
 def _estimates(log) -> dict:
     imu = log.imu
     aid = {"vel_ned_m_s": imu.vel_ned_m_s, "airspeed_m_s": imu.airspeed_m_s}
-    params = with_velocity_source(FilterParams(), log.velocity_max_latency_s)  # as gyrovert replay does
+    params = with_velocity_source(FilterParams(), log.velocity_source)  # as gyrovert replay does
     out = {
         "gyrovert aided": lambda: estimate(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, params, **aid).q,
         "gyrovert aided --offline": lambda: estimate_offline(imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, params,

@@ -19,7 +19,7 @@ def _replayed(path, offline: bool):
     log = read_log(path)
     t = log.imu.t_s
     run = estimate_offline if offline else estimate
-    params = with_velocity_source(FilterParams(), log.velocity_max_latency_s)  # as gyrovert replay does
+    params = with_velocity_source(FilterParams(), log.velocity_source)  # as gyrovert replay does
     est = run(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, airspeed_m_s=log.imu.airspeed_m_s,
               vel_ned_m_s=log.imu.vel_ned_m_s)
     return t, est, read_sitl_truth(path)

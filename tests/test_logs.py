@@ -279,11 +279,20 @@ def test_the_velocity_source_sets_the_latency_the_user_did_not(logs):
     autopilot's own velocity estimate, at most AUTOPILOT_VELOCITY_MAX_LATENCY_S late; a DataFlash GPS message
     is the raw receiver's (its latency unknown: the 0.2-s default stays); a value the user gave is never
     replaced."""
-    from gyrovert.mavlink_bridge.live.decode import AUTOPILOT_VELOCITY_MAX_LATENCY_S, with_velocity_source
+    from gyrovert.mavlink_bridge.live.decode import (
+        AUTOPILOT_VELOCITY_MAX_LATENCY_S,
+        VELOCITY_FROM_AUTOPILOT,
+        VELOCITY_FROM_RECEIVER,
+        with_velocity_source,
+    )
 
-    assert logs[TLOG].velocity_max_latency_s == AUTOPILOT_VELOCITY_MAX_LATENCY_S == 0.02
-    assert logs[ULG].imu.vel_ned_m_s is None and logs[ULG].velocity_max_latency_s is None  # no velocity in it
-    assert logs[HEXA].velocity_max_latency_s is None
-    assert with_velocity_source(FilterParams(), logs[TLOG].velocity_max_latency_s).gnss_max_latency_s == 0.02
-    assert with_velocity_source(FilterParams(gnss_max_latency_s=0.15), 0.02).gnss_max_latency_s == 0.15
+    assert logs[TLOG].velocity_source == VELOCITY_FROM_AUTOPILOT and AUTOPILOT_VELOCITY_MAX_LATENCY_S == 0.02
+    assert logs[ULG].imu.vel_ned_m_s is None and logs[ULG].velocity_source is None  # no velocity in it
+    assert logs[HEXA].velocity_source == VELOCITY_FROM_RECEIVER  # the DataFlash GPS message: the receiver's
+    assert with_velocity_source(FilterParams(), logs[TLOG].velocity_source).gnss_max_latency_s == 0.02
+    assert with_velocity_source(FilterParams(gnss_max_latency_s=0.15),
+                                VELOCITY_FROM_AUTOPILOT).gnss_max_latency_s == 0.15
+    assert with_velocity_source(FilterParams(), VELOCITY_FROM_RECEIVER) == FilterParams()
+    with pytest.raises(ValueError, match="velocity source"):
+        with_velocity_source(FilterParams(), "ekf")
     assert with_velocity_source(FilterParams(), None).resolved_gnss_max_latency_s == 0.2

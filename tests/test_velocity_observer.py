@@ -168,11 +168,11 @@ def test_an_accelerometer_bias_is_learnt_in_turns_and_kept_out_of_the_tilt(bias_
 
 @pytest.mark.parametrize("scale", [(0.008, -0.006, 0.007), (-0.005, 0.010, -0.008)])
 def test_the_gyros_scale_factors_are_learnt_and_kept_out_of_the_tilt(scale):
-    """The same two minutes of S-turns with the gyro's scale factors off by 0.5-1 % per axis. As noise (the
-    observer before, here ``imu_scale_error=0``) the rate error ``k omega`` came and went with every turn and
-    the bias state could not follow it; as states each turn entry and roll reversal measures them. Measured:
-    the tilt 0.063 / 0.074 deg RMSE over the last minute against 0.303 / 0.232 without the states (``gyro_scale_sigma=0``);
-    the x scale factor (the roll axis, the largest rates) 0.79 / -0.56 % for 0.8 / -0.5 %."""
+    """The same two minutes of S-turns with the gyro's scale factors off by 0.5-1 % per axis. Without the
+    states (``gyro_scale_sigma=0``) the rate error ``k omega`` comes and goes with every turn and the bias
+    state cannot follow it; as states each turn entry and roll reversal measures them. Measured:
+    the tilt 0.063 / 0.074 deg RMSE over the last minute against 0.303 / 0.232 without the states; the x scale
+    factor (the roll axis, the largest rates) 0.79 / -0.56 % for 0.8 / -0.5 %."""
     src = synthetic_source("turns", duration_s=120.0, seed=0, rate_hz=RATE_HZ, gyro_arw_rad_sqrt_s=2e-4,
                            accel_vrw_m_s_sqrt_s=2e-3)
     n = len(src.t_s)
@@ -201,20 +201,24 @@ def test_the_autopilots_own_velocity_keeps_the_sensor_error_states_out():
     attitude: a bias fitted to them learns the autopilot's tilt error (ArduPlane SITL 0.397 -> 0.487 deg), and
     so do gyro scale factors (0.276 -> 0.377), so the readers' source rule turns both off unless the user set
     them; a raw receiver's velocity keeps them."""
-    from gyrovert.mavlink_bridge.live.decode import AUTOPILOT_VELOCITY_MAX_LATENCY_S, with_velocity_source
+    from gyrovert.mavlink_bridge.live.decode import (
+        AUTOPILOT_VELOCITY_MAX_LATENCY_S,
+        VELOCITY_FROM_AUTOPILOT,
+        with_velocity_source,
+    )
 
     assert FilterParams().resolved_accel_bias_sigma_m_s2 == pytest.approx(0.1)
-    auto = with_velocity_source(FilterParams(), AUTOPILOT_VELOCITY_MAX_LATENCY_S)
+    auto = with_velocity_source(FilterParams(), VELOCITY_FROM_AUTOPILOT)
     assert auto.resolved_accel_bias_sigma_m_s2 == 0.0
     assert auto.gnss_max_latency_s == AUTOPILOT_VELOCITY_MAX_LATENCY_S
     assert with_velocity_source(FilterParams(accel_bias_sigma_m_s2=0.05),
-                                AUTOPILOT_VELOCITY_MAX_LATENCY_S).accel_bias_sigma_m_s2 == 0.05
+                                VELOCITY_FROM_AUTOPILOT).accel_bias_sigma_m_s2 == 0.05
     assert with_velocity_source(FilterParams(), None).resolved_accel_bias_sigma_m_s2 == pytest.approx(0.1)
     with pytest.raises(ValueError, match="accel_bias_sigma_m_s2"):
         FilterParams(accel_bias_sigma_m_s2=-0.1)
     assert FilterParams().resolved_gyro_scale_sigma == pytest.approx(0.01 / math.sqrt(3.0))
     assert auto.resolved_gyro_scale_sigma == 0.0
     assert with_velocity_source(FilterParams(gyro_scale_sigma=0.004),
-                                AUTOPILOT_VELOCITY_MAX_LATENCY_S).resolved_gyro_scale_sigma == 0.004
+                                VELOCITY_FROM_AUTOPILOT).resolved_gyro_scale_sigma == 0.004
     with pytest.raises(ValueError, match="gyro_scale_sigma"):
         FilterParams(gyro_scale_sigma=math.nan)

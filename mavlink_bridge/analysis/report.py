@@ -56,7 +56,7 @@ def replay_log(log: LogRead, params=None, offline: bool = False, heading=None, h
     from ..live.decode import with_velocity_source
     from .heading_report import apply_heading, heading_summary
 
-    params = with_velocity_source(params if params is not None else FilterParams(), log.velocity_max_latency_s)
+    params = with_velocity_source(params if params is not None else FilterParams(), log.velocity_source)
     t = log.imu.t_s
     kwargs, aiding_used = _aiding_kwargs(log)
     est = (estimate_offline if offline else estimate)(t, log.imu.gyro_rad_s, log.imu.accel_m_s2, params, **kwargs)

@@ -85,7 +85,7 @@ class Bridge:
                  log: logging.Logger, clock: Callable[[], float] = time.monotonic) -> None:
         self.opts = opts
         # its velocity is GLOBAL_POSITION_INT, the autopilot's own estimate
-        self.params = params = decode.with_velocity_source(params, decode.AUTOPILOT_VELOCITY_MAX_LATENCY_S)
+        self.params = params = decode.with_velocity_source(params, decode.VELOCITY_FROM_AUTOPILOT)
         self.log = log
         self.now = clock
         # "auto": the profile comes with the autopilot's heartbeat (_maybe_lock_autopilot)

@@ -175,22 +175,30 @@ PX4's vehicle_local_position): its EKF predicts its output to the current IMU ti
 It becomes ``gnss_max_latency_s`` when the user has not given one (:func:`with_velocity_source`)."""
 
 
-def with_velocity_source(params, max_latency_s: float | None):
-    """``params`` fitted to the velocity's source, each field only where the user left it None:
-    ``gnss_max_latency_s`` from ``max_latency_s`` (None: not known, a raw receiver's default stays), and, for
-    the autopilot's own estimate (``max_latency_s`` is :data:`AUTOPILOT_VELOCITY_MAX_LATENCY_S`), no
-    accelerometer-bias and no gyro scale-factor states in the observer (``accel_bias_sigma_m_s2 = 0``,
+VELOCITY_FROM_AUTOPILOT = "autopilot"
+"""A velocity source: the autopilot's own estimate (GLOBAL_POSITION_INT, PX4's vehicle_local_position)."""
+VELOCITY_FROM_RECEIVER = "receiver"
+"""A velocity source: a GNSS receiver's own fixes (a DataFlash GPS message, the Python API's arrays)."""
+
+
+def with_velocity_source(params, source: str | None):
+    """``params`` fitted to the velocity's source, each field only where the user left it None. For
+    :data:`VELOCITY_FROM_AUTOPILOT`: ``gnss_max_latency_s`` is :data:`AUTOPILOT_VELOCITY_MAX_LATENCY_S`, and
+    the observer gets no accelerometer-bias and no gyro scale-factor states (``accel_bias_sigma_m_s2 = 0``,
     ``gyro_scale_sigma = 0``: that velocity was integrated with the autopilot's attitude, and sensor errors
-    fitted to it learn the autopilot's errors)."""
-    if max_latency_s is None:
+    fitted to it learn the autopilot's errors). A receiver's (or None: no velocity, or not known) keeps the
+    defaults, which are a receiver's."""
+    if source is None or source == VELOCITY_FROM_RECEIVER:
         return params
+    if source != VELOCITY_FROM_AUTOPILOT:
+        raise ValueError(f"velocity source must be {VELOCITY_FROM_AUTOPILOT!r}, {VELOCITY_FROM_RECEIVER!r} or None, "
+                         f"got {source!r}")
     changes = {}
     if params.gnss_max_latency_s is None:
-        changes["gnss_max_latency_s"] = max_latency_s
-    if max_latency_s == AUTOPILOT_VELOCITY_MAX_LATENCY_S:
-        for name in ("accel_bias_sigma_m_s2", "gyro_scale_sigma"):
-            if getattr(params, name) is None:
-                changes[name] = 0.0
+        changes["gnss_max_latency_s"] = AUTOPILOT_VELOCITY_MAX_LATENCY_S
+    for name in ("accel_bias_sigma_m_s2", "gyro_scale_sigma"):
+        if getattr(params, name) is None:
+            changes[name] = 0.0
     return dataclasses.replace(params, **changes) if changes else params
 
 

@@ -91,9 +91,10 @@ class LogRead:
     """The autopilot's parameters as logged (ArduPilot PARM / PARAM_VALUE), for example ``COMPASS_OFS_X``."""
     position_deg: tuple[float, float, float] | None = None
     """The first GNSS position (latitude, longitude in degrees, altitude in m), for the declination."""
-    velocity_max_latency_s: float | None = None
-    """How late the velocity (``imu.vel_ned_m_s``) is behind the IMU at most, when its source says so (the
-    autopilot's own estimate: ``AUTOPILOT_VELOCITY_MAX_LATENCY_S``); None: a raw receiver's, not known."""
+    velocity_source: str | None = None
+    """Where the velocity (``imu.vel_ned_m_s``) comes from, when the log says so: ``VELOCITY_FROM_AUTOPILOT``
+    (the autopilot's own estimate) or ``VELOCITY_FROM_RECEIVER``; None: no velocity, or a receiver's
+    (:func:`~mavlink_bridge.live.decode.with_velocity_source` fits the parameters to it)."""
 
     @property
     def duration_s(self) -> float:

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..live.decode import VELOCITY_FROM_RECEIVER
 from ..samples import ImuTable
 from .common import (
     LogFormatError,
@@ -384,7 +385,7 @@ def read_dataflash(path: str | Path, imu: int = 0, data: bytes | None = None) ->
                    imu_source=f"{imu_name} instance {imu} (Gyr rad/s, Acc m/s^2, TimeUS)",
                    imu_instances=instances, reference=reference, alternatives=alternatives,
                    vibration=_vibration(df), autopilot=autopilot, counts=counts, params=_parameters(df),
-                   position_deg=position)
+                   position_deg=position, velocity_source=VELOCITY_FROM_RECEIVER if vel is not None else None)
 
 
 def _parameters(df: DataFlash) -> dict[str, float]:

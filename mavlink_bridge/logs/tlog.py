@@ -22,7 +22,7 @@ import numpy as np
 
 from gyrovert.estimator import STANDARD_GRAVITY_M_S2
 
-from ..live.decode import AUTOPILOT_VELOCITY_MAX_LATENCY_S, airspeed_usable
+from ..live.decode import VELOCITY_FROM_AUTOPILOT, airspeed_usable
 from ..samples import ImuTable
 from .common import (
     LogFormatError,
@@ -372,7 +372,7 @@ def read_tlog(path: str | Path, imu: int = 0, data: bytes | None = None, boot: i
     return LogRead(path=str(path), format="tlog", imu=table, imu_source=f"{imu_source}, instance {imu}",
                    imu_instances=instances, reference=reference, alternatives=alternatives,
                    vibration=vibration, autopilot=autopilot, counts=counts, params=params, position_deg=position,
-                   velocity_max_latency_s=AUTOPILOT_VELOCITY_MAX_LATENCY_S if vel is not None else None)
+                   velocity_source=VELOCITY_FROM_AUTOPILOT if vel is not None else None)
 
 
 def looks_like_tlog(head: bytes) -> bool:

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..live.decode import AUTOPILOT_VELOCITY_MAX_LATENCY_S
+from ..live.decode import VELOCITY_FROM_AUTOPILOT
 from ..samples import ImuTable
 from .common import LogFormatError, LogRead, ReadCounts, ReferenceAttitude, clean_imu, place_aiding
 
@@ -106,4 +106,4 @@ def read_ulog(path: str | Path, imu: int = 0) -> LogRead:
                    imu_source=f"sensor_combined instance {imu} (gyro_rad rad/s, accelerometer_m_s2 m/s^2)",
                    imu_instances=instances, reference=reference, alternatives={}, vibration=None,
                    autopilot=autopilot, counts=counts,
-                   velocity_max_latency_s=AUTOPILOT_VELOCITY_MAX_LATENCY_S if vel is not None else None)
+                   velocity_source=VELOCITY_FROM_AUTOPILOT if vel is not None else None)

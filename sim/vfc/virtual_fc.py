@@ -704,10 +704,10 @@ def score(report: FlightReport, source: SampleSource, params=None, *, after_s: f
     """Inclination error (deg) of gyrovert through MAVLink, of the same samples replayed offline, and of
     accelerometer-only tilt, all at the samples gyrovert answered (and after ``after_s`` flight time)."""
     from gyrovert.estimator import FilterParams, accel_tilt_quaternion_array, estimate, metrics
-    from gyrovert.mavlink_bridge.live.decode import AUTOPILOT_VELOCITY_MAX_LATENCY_S, with_velocity_source
+    from gyrovert.mavlink_bridge.live.decode import VELOCITY_FROM_AUTOPILOT, with_velocity_source
 
     # the velocity goes as GLOBAL_POSITION_INT: the offline run takes its latency as the bridge does
-    params = with_velocity_source(params or FilterParams(), AUTOPILOT_VELOCITY_MAX_LATENCY_S)
+    params = with_velocity_source(params or FilterParams(), VELOCITY_FROM_AUTOPILOT)
     idx = report.att_idx
     keep = np.ones(len(idx), bool) if after_s is None else source.t_s[idx] >= after_s
     finite = np.all(np.isfinite(report.att_q), axis=1) if len(idx) else np.zeros(0, bool)

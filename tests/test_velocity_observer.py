@@ -138,13 +138,8 @@ def test_the_observer_starts_with_the_gyro_bias_known_as_well_as_the_rest_measur
     assert K._bias_sigma(s, c, 1e9) == pytest.approx(p.gyro_bias_sigma_rad_s)  # never more than without a rest
 
 
-@pytest.mark.parametrize("bias_m_s2", [(0.12, -0.06, 0.05), (-0.08, 0.10, -0.04)])
-def test_an_accelerometer_bias_is_learnt_in_turns_and_kept_out_of_the_tilt(bias_m_s2):
-    """Two minutes of S-turns (386 deg of heading change; a MEMS part's noise, GNSS at 10 Hz 0.1 s late) with a
-    constant accelerometer bias added. Held at one attitude the bias and a tilt of ``b / g`` look alike; the
-    turns rotate the bias with the body and not the tilt error, so the fixes tell them apart. Measured: the
-    estimate within 0.02 m/s^2 per axis, the tilt 0.15 / 0.17 deg RMSE over the last minute against 0.66 / 0.65
-    (the bias's ``b / g``) with the bias left out (``accel_bias_sigma_m_s2=0``)."""
+def _two_minutes_of_s_turns():
+    """The synthetic S-turns for two minutes with a MEMS part's noise, GNSS velocity at 10 Hz (0.1 m/s) 0.1 s late."""
     src = synthetic_source("turns", duration_s=120.0, seed=0, rate_hz=RATE_HZ, gyro_arw_rad_sqrt_s=2e-4,
                            accel_vrw_m_s_sqrt_s=2e-3)
     n = len(src.t_s)
@@ -152,6 +147,17 @@ def test_an_accelerometer_bias_is_learnt_in_turns_and_kept_out_of_the_tilt(bias_
     rng = np.random.default_rng(7)
     for i in range(0, n - 20, 20):
         vel[i + 20] = src.vel_ned_m_s[i] + rng.normal(0.0, 0.1, 3)
+    return src, vel
+
+
+@pytest.mark.parametrize("bias_m_s2", [(0.12, -0.06, 0.05), (-0.08, 0.10, -0.04)])
+def test_an_accelerometer_bias_is_learnt_in_turns_and_kept_out_of_the_tilt(bias_m_s2):
+    """Two minutes of S-turns (386 deg of heading change; a MEMS part's noise, GNSS at 10 Hz 0.1 s late) with a
+    constant accelerometer bias added. Held at one attitude the bias and a tilt of ``b / g`` look alike; the
+    turns rotate the bias with the body and not the tilt error, so the fixes tell them apart. Measured: the
+    estimate within 0.02 m/s^2 per axis, the tilt 0.15 / 0.17 deg RMSE over the last minute against 0.66 / 0.65
+    (the bias's ``b / g``) with the bias left out (``accel_bias_sigma_m_s2=0``)."""
+    src, vel = _two_minutes_of_s_turns()
     accel = src.accel_m_s2 + np.asarray(bias_m_s2)
     late = src.t_s - src.t_s[0] > 60.0
     rmse = {}
@@ -173,13 +179,7 @@ def test_the_gyros_scale_factors_are_learnt_and_kept_out_of_the_tilt(scale):
     state cannot follow it; as states each turn entry and roll reversal measures them. Measured:
     the tilt 0.063 / 0.074 deg RMSE over the last minute against 0.303 / 0.232 without the states; the x scale
     factor (the roll axis, the largest rates) 0.79 / -0.56 % for 0.8 / -0.5 %."""
-    src = synthetic_source("turns", duration_s=120.0, seed=0, rate_hz=RATE_HZ, gyro_arw_rad_sqrt_s=2e-4,
-                           accel_vrw_m_s_sqrt_s=2e-3)
-    n = len(src.t_s)
-    vel = np.full((n, 3), np.nan)
-    rng = np.random.default_rng(7)
-    for i in range(0, n - 20, 20):
-        vel[i + 20] = src.vel_ned_m_s[i] + rng.normal(0.0, 0.1, 3)
+    src, vel = _two_minutes_of_s_turns()
     gyro = src.gyro_rad_s * (1.0 + np.asarray(scale))
     late = src.t_s - src.t_s[0] > 60.0
     rmse = {}

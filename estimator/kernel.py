@@ -1147,16 +1147,18 @@ def _norm_error(s, aided: bool) -> float:
 
 def _gate_reopen(s, c, dt: float, phi: float, lx: float, ly: float, lz: float, aided: bool):
     """The closed gate reopens when the filtered vertical agrees with the gyro's again and the measured specific
-    force is near g; or, the recovery rule, when the measured specific force has been near g for a window (the
-    acceleration is over, but the low-pass still remembers it: it restarts from this sample)."""
+    force is near g (unaided, the low-pass's norm too; aided, :func:`_norm_error` is at most the measured one,
+    so that is all it asks); or, the recovery rule, when the measured specific force has been near g for a
+    window (the acceleration is over, but the low-pass still remembers it: it restarts from this sample)."""
     s[S_GATED_T] += dt
     gated = True
     recovery = False
     restarted = False
-    thr = c.gate_norm_threshold_m_s2
-    if phi < c.gate_resume_angle_rad and _norm_error(s, aided) < 0.5 * thr and s[S_RAWN] < 0.5 * thr:
+    half = 0.5 * c.gate_norm_threshold_m_s2
+    near_g = s[S_RAWN] < half
+    if phi < c.gate_resume_angle_rad and near_g and (aided or s[S_NERR] < half):
         gated = False
-    elif s[S_RAWN] < 0.5 * thr and s[S_GATED_T] > c.gate_window_s:
+    elif near_g and s[S_GATED_T] > c.gate_window_s:
         gated = False
         restarted = True
         recovery = True

@@ -121,9 +121,25 @@ def _forget_sensor_errors(s, b: int) -> None:
     for i in range(3):
         s[b + O_BA + i] = 0.0
         s[b + O_P + (10 + i) * (N_ERR + 1)] = 0.0
-    for i in range(3):
         s[b + O_SG + i] = 0.0
         s[b + O_P + (N_S + i) * (N_ERR + 1)] = 0.0
+
+
+def _diagonal3(s, b: int, first: int):
+    """The variances of the three error states from index ``first``."""
+    d = b + O_P
+    return (s[d + first * (N_ERR + 1)], s[d + (first + 1) * (N_ERR + 1)], s[d + (first + 2) * (N_ERR + 1)])
+
+
+def _carry_sensor_error(s, b: int, first: int, slot: int, kept, sigma: float) -> None:
+    """A sensor error's three states at a start: the estimate at ``slot`` goes on, known as well as when the
+    observer stopped (``kept``, the variances then; never worse than the prior ``sigma``, which a first start
+    takes); a prior of 0 keeps the state out (estimate 0)."""
+    prior = sigma * sigma
+    for i in range(3):
+        s[b + O_P + (first + i) * (N_ERR + 1)] = min(kept[i], prior) if kept[i] > 0.0 else prior
+        if prior <= 0.0:
+            s[b + slot + i] = 0.0
 
 
 def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float, bx: float, by: float,
@@ -133,13 +149,11 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     ``gnss_max_latency_s``, sigma the same) and the fix's velocity carried forward by that latency with the
     acceleration ``a`` (NED, m/s^2; the fix measured ``latency_s`` ago), roll and pitch known to
     ``tilt_sigma_rad``, the gyro bias to ``bias_sigma_rad_s`` (per axis); the velocity's sigma is the fix's
-    noise plus ``|a|`` times the latency's sigma. The accelerometer bias goes on from where it was, known as
-    well as when the observer stopped (the prior ``accel_bias_sigma_m_s2`` at the first start)."""
-    prior_ba = c.accel_bias_sigma_m_s2 * c.accel_bias_sigma_m_s2
-    var_ba = (s[b + O_P + 10 * (N_ERR + 1)], s[b + O_P + 11 * (N_ERR + 1)], s[b + O_P + 12 * (N_ERR + 1)])
-    prior_sg = c.gyro_scale_sigma * c.gyro_scale_sigma
-    var_sg = (s[b + O_P + N_S * (N_ERR + 1)], s[b + O_P + (N_S + 1) * (N_ERR + 1)],
-              s[b + O_P + (N_S + 2) * (N_ERR + 1)])
+    noise plus ``|a|`` times the latency's sigma. The accelerometer bias and the gyro scale factors go on
+    from where they were (:func:`_carry_sensor_error`; the priors ``accel_bias_sigma_m_s2`` and
+    ``gyro_scale_sigma`` at the first start)."""
+    var_ba = _diagonal3(s, b, 10)
+    var_sg = _diagonal3(s, b, N_S)
     s[b + O_L] = latency_s
     s[b + O_ACTIVE] = 1.0
     s[b + O_QW] = qw
@@ -165,13 +179,8 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
         s[d + (3 + i) * (N_ERR + 1)] = (c.gnss_vel_sigma_m_s ** 2
                                         + (an * an + ae * ae + ad * ad) * (0.5 * c.gnss_max_latency_s) ** 2)
         s[d + (6 + i) * (N_ERR + 1)] = bias_sigma_rad_s * bias_sigma_rad_s
-        s[d + (10 + i) * (N_ERR + 1)] = min(var_ba[i], prior_ba) if var_ba[i] > 0.0 else prior_ba
-        if prior_ba <= 0.0:
-            s[b + O_BA + i] = 0.0
-    for i in range(3):
-        s[d + (N_S + i) * (N_ERR + 1)] = min(var_sg[i], prior_sg) if var_sg[i] > 0.0 else prior_sg
-        if prior_sg <= 0.0:
-            s[b + O_SG + i] = 0.0
+    _carry_sensor_error(s, b, 10, O_BA, var_ba, c.accel_bias_sigma_m_s2)
+    _carry_sensor_error(s, b, N_S, O_SG, var_sg, c.gyro_scale_sigma)
     s[d + 2 * (N_ERR + 1)] = O_START_YAW_SIGMA_RAD * O_START_YAW_SIGMA_RAD
     s[d + 9 * (N_ERR + 1)] = (0.5 * c.gnss_max_latency_s) ** 2
 
@@ -324,7 +333,8 @@ def _cumulative_at(s, b: int, t_now: float, td: float):
 def _propagate_covariance(s, b: int, c) -> None:
     """``P <- Phi P Phi^T + Q`` over the accumulated step, ``Phi = I + E`` with the blocks
     ``E_tb = -int R``, ``E_vt = -[int R f x]``, ``E_vb = [int R f x] int R / 2``, ``E_va = -int R`` (the same
-    numbers as ``E_tb``); then the accumulators restart."""
+    numbers as ``E_tb``), and the scale factors' ``E_tk``, ``E_vk`` like ``E_tb``, ``E_vb`` with
+    ``int R diag(omega)`` for ``int R``; then the accumulators restart."""
     it = s[b + O_IT]
     if it <= 0.0:
         return
@@ -333,21 +343,10 @@ def _propagate_covariance(s, b: int, c) -> None:
     fd = s[b + O_IF + 2]
     sk = (0.0, -fd, fe, fd, 0.0, -fn, -fe, fn, 0.0)  # [int R f x]
     e = b + O_E
-    for i in range(3):
-        for k in range(3):
-            s[e + 3 * i + k] = -s[b + O_IR + 3 * i + k]
-            s[e + 9 + 3 * i + k] = -sk[3 * i + k]
-            acc = 0.0
-            for m in range(3):
-                acc += sk[3 * i + m] * s[b + O_IR + 3 * m + k]
-            s[e + 18 + 3 * i + k] = 0.5 * acc
-    for i in range(3):  # E_tk = -int R diag(omega), E_vk = [int R f x] int R diag(omega) / 2
-        for k in range(3):
-            s[e + 27 + 3 * i + k] = -s[b + O_IRW + 3 * i + k]
-            acc = 0.0
-            for m in range(3):
-                acc += sk[3 * i + m] * s[b + O_IRW + 3 * m + k]
-            s[e + 36 + 3 * i + k] = 0.5 * acc
+    for i in range(9):
+        s[e + 9 + i] = -sk[i]
+    _rate_error_blocks(s, e, e + 18, b + O_IR, sk)  # the gyro bias
+    _rate_error_blocks(s, e + 27, e + 36, b + O_IRW, sk)  # the gyro scale factors
     _phi_p_phi(s, b)
     k2 = c.imu_scale_error * c.imu_scale_error * O_CORRELATION_S
     q_t = c.observer_gyro_noise_rad_sqrt_s ** 2 * it
@@ -361,6 +360,18 @@ def _propagate_covariance(s, b: int, c) -> None:
         s[b + O_P + (10 + i) * (N_ERR + 1)] += q_ba
     for i in range(O_IT, O_ACC_END):
         s[b + i] = 0.0
+
+
+def _rate_error_blocks(s, et: int, ev: int, src: int, sk) -> None:
+    """The transition's blocks of a rate error whose attitude block is ``-M`` (``M`` = the 3 x 3 integral at
+    ``src``): ``E_t = -M`` at ``et`` and, through the attitude, ``E_v = [int R f x] M / 2`` at ``ev``."""
+    for i in range(3):
+        for k in range(3):
+            s[et + 3 * i + k] = -s[src + 3 * i + k]
+            acc = 0.0
+            for m in range(3):
+                acc += sk[3 * i + m] * s[src + 3 * m + k]
+            s[ev + 3 * i + k] = 0.5 * acc
 
 
 def _phi_p_phi(s, b: int) -> None:

@@ -34,15 +34,16 @@ filters on the step ``T0``:
    ``s Omega tau`` for a rate of RMS ``Omega`` and scale error ``s``; their sum is smallest at
    ``tau = sqrt(A K / (g (Omega + Omega_0)))``, ``K = T_m / s``; bounded to ``[tau_min, tau_max]``.
 5. *Gate*: during prolonged acceleration the correction is switched off and the gyro runs alone. Closed when,
-   averaged over ``gate_window_s``, the correction rate exceeds what a (bounded, estimated) gyro bias could
-   need, or the filtered specific force's norm differs from ``g`` (rotation cannot change that norm, only a
-   non-zero-mean acceleration can); while the filter converges (three windows after a start) only the norm
-   of the measured specific force can close it. Reopens when the filtered vertical agrees with the gyro's
-   again and the measured norm is near ``g``. One recovery rule: the closed gate reopens, the low-pass
-   restarting from the current sample, when an estimate-free test says that sample is gravity: the measured
-   specific force has stayed near ``g`` for a window (the acceleration is over), or a steady coordinated
-   turn gives the vertical (its rotation axis, step 2). There is no forced reopening on a timer: an
-   acceleration that lasts (a loop, a 60-degree turn) is flown on the gyro for as long as it lasts.
+   averaged over ``gate_window_s``, the correction rate exceeds what the gyro's errors could need (a bounded,
+   estimated bias, or at a hand's rates its scale error times the rate), or the filtered specific force's
+   norm differs from ``g`` (rotation cannot change that norm, only a non-zero-mean acceleration can); while
+   the filter converges (three windows after a start) only the norm of the measured specific force can close
+   it. Reopens when the filtered vertical agrees with the gyro's again and the measured norm is near ``g``.
+   One recovery rule: the closed gate reopens, the low-pass restarting from the current sample, when an
+   estimate-free test says that sample is gravity: the measured specific force has stayed near ``g`` for a
+   window (the acceleration is over), or a steady coordinated turn gives the vertical (its rotation axis, step
+   2). There is no forced reopening on a timer: an acceleration that lasts (a loop, a 60-degree turn) is flown
+   on the gyro for as long as it lasts.
 6. *Gyro bias*: at rest (gyro and accelerometer steady over a window) the bias follows the mean gyro; in
    motion an integral of the correction rate (eq. 5: otherwise a bias ``b`` costs ``tau * b``); bounded.
 7. *Velocity observer* (``velocity_observer=True``, with GNSS velocity): once a heading is known (a course
@@ -172,6 +173,7 @@ S_RA0X, S_RA0Y, S_RA0Z = _slots("rest_accel0", 3, "m/s^2", "rest: accelerometer 
 S_REST_T = _slots("rest_t", 1, "s", "time the rest criterion has held")
 S_PLIN = _slots("lin_ms", 1, "(m/s^2)^2", "mean square linear acceleration")
 S_PGYR = _slots("rate_ms", 1, "(rad/s)^2", "mean square body rate")
+S_GGYR = _slots("gate_rate_ms", 1, "(rad/s)^2", "gate: mean square body rate over gate_window_s")
 S_CRX, S_CRY = _slots("gate_rate", 2, "rad/s", "gate: mean correction rate (NED, horizontal)")
 S_NERR = _slots("gate_norm_err", 1, "m/s^2", "gate: mean |norm of filtered specific force - g|")
 S_RAWN = _slots("gate_raw_norm_err", 1, "m/s^2", "gate: mean |norm of the norm_mean vector - g|")
@@ -1020,6 +1022,8 @@ def _adapt_tau(s, c, dt: float, ex: float, ey: float, ez: float, wx: float, wy: 
     ezg = ez + g
     s[S_PLIN] += kd * (ex * ex + ey * ey + ezg * ezg - s[S_PLIN])
     s[S_PGYR] += kd * (wx * wx + wy * wy + wz * wz - s[S_PGYR])
+    kg = dt / (c.gate_window_s + dt)
+    s[S_GGYR] += kg * (wx * wx + wy * wy + wz * wz - s[S_GGYR])
     tau = c.tau_s
     if c.adaptive_tau:
         tau = math.sqrt(math.sqrt(s[S_PLIN]) * c.adapt_gain_s / (g * (math.sqrt(s[S_PGYR]) + c.adapt_rate_floor_rad_s)))
@@ -1115,7 +1119,7 @@ def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: fl
             # (a hand's) out, and its norm is the test: the measured norm would close it on every shake.
             gated = s[S_RAWN] > c.gate_norm_threshold_m_s2
         else:
-            gated = (math.sqrt(s[S_CRX] * s[S_CRX] + s[S_CRY] * s[S_CRY]) > c.gate_rate_threshold_rad_s
+            gated = (math.sqrt(s[S_CRX] * s[S_CRX] + s[S_CRY] * s[S_CRY]) > _gate_rate_threshold(s, c)
                      or _norm_error(s, aided) > c.gate_norm_threshold_m_s2)
     if not gated:  # (so a gate that closes starts counting from 0)
         s[S_GATED_T] = 0.0
@@ -1124,6 +1128,16 @@ def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: fl
             s[S_CRY] = 0.0
     s[S_GATED] = 1.0 if gated else 0.0
     return gated, recovery, restarted
+
+
+def _gate_rate_threshold(s, c) -> float:
+    """The most correction rate the gyro's own errors can need (rad/s): ``gate_rate_threshold_rad_s``, the bound
+    of the bias estimate (a bias learnt at rest is known to 0.01 deg/s, so the bound also covers a scale error at
+    an aircraft's rates), or, when larger, the scale error's ``imu_scale_error`` times the RMS body rate over
+    ``gate_window_s`` (the correction rate's own window): 1 % of a hand's 400 deg/s is 4 deg/s. On the bias
+    bound alone the gate closed there (BROAD's fast trials with the gyro 1 % off) and, the hand never still,
+    stayed closed for 110 s while the tilt followed the gyro 88 deg away."""
+    return max(c.gate_rate_threshold_rad_s, c.imu_scale_error * math.sqrt(s[S_GGYR]))
 
 
 def _restart_low_pass(s, lx: float, ly: float, lz: float) -> None:

@@ -168,7 +168,9 @@ class FilterParams:
 
     gate_rate_threshold_rad_s: float = math.radians(2.0)
     """Gated filter: the gate closes when the mean correction rate exceeds this (rad/s): a bounded,
-    estimated gyro bias cannot need more. Default 2 deg/s."""
+    estimated gyro bias cannot need more, nor the gyro's scale error at an aircraft's rates. When
+    ``imu_scale_error`` times the RMS body rate over ``gate_window_s`` is larger (a hand's 400 deg/s), that is
+    the threshold. Default 2 deg/s."""
 
     gate_norm_threshold_m_s2: float = 0.5
     """Gated filter: the gate closes when the filtered specific force's norm differs from ``g`` by more
@@ -253,11 +255,13 @@ class FilterParams:
     more in flight; ArduPilot's EKF3 uses the same 0.3 (EK3_VELNE_M_NSE)."""
 
     imu_scale_error: float = 0.01
-    """Velocity observer: scale-factor plus misalignment uncertainty of the calibrated IMU (fraction): the
-    size of the rate error ``|k omega| / |omega|`` and of the specific-force error ``k |f|``. The gyro's three
-    scale factors are states (prior ``gyro_scale_sigma``, from this by default); the specific-force error is
-    treated as noise correlated over 1 s. 0 says the IMU is exactly calibrated. Default 0.01: MEMS data
-    sheets give +-0.5 % sensitivity and +-0.5-1 % cross-axis after calibration."""
+    """Velocity observer and the gated filter's gate: scale-factor plus misalignment uncertainty of the
+    calibrated IMU (fraction): the size of the rate error ``|k omega| / |omega|`` and of the specific-force error
+    ``k |f|``. The gyro's three scale factors are states (prior ``gyro_scale_sigma``, from this by default); the
+    specific-force error is treated as noise correlated over 1 s; the gate allows the correction rate ``k``
+    times the RMS body rate (see ``gate_rate_threshold_rad_s``). 0 says the IMU is exactly calibrated. Default
+    0.01: MEMS data sheets give +-0.5 % sensitivity and +-0.5-1 % cross-axis after calibration (an uncalibrated
+    part, +-2-3 %: set it so)."""
 
     gyro_bias_walk_rad_s_sqrt_s: float = 3e-5
     """Velocity observer: random walk of the gyro bias (rad/s/sqrt(s)). Default 3e-5: a bias instability of

@@ -128,3 +128,26 @@ def test_gated_filter_beats_vqf_on_the_means(gated_scores):
     assert offline < 0.625  # offlineVQF: 0.630
     check_online = np.mean([gated_scores[t, "online"] for t in CHECK_ONLINE_MAX_DEG])
     assert check_online < 0.675  # VQF 2.1 online: 0.683
+
+
+# An uncalibrated gyro: BROAD's two trials of the fastest motion with the gyro reading 1 % high and 1 % low
+# (``imu_scale_error`` left at its 1 %). Measured online, with VQF 2.1 on the same samples beside it: trial 21
+# 7.28 / 4.57 deg (VQF 7.79 / 5.04), trial 28 4.59 / 2.91 (VQF 4.90 / 3.19). Before the gate allowed the scale
+# error's share of the rate (a hand's 400 deg/s: 4 deg/s) it closed there and stayed closed: 88.1 / 69.9 and
+# 31.6 / 22.2. Limits under VQF's.
+SCALED_GYRO_ONLINE_MAX_DEG = {
+    ("21_undisturbed_fast_combined", -0.01): 7.6,
+    ("21_undisturbed_fast_combined", 0.01): 4.8,
+    ("28_disturbed_stationary_magnet_A", -0.01): 4.8,
+    ("28_disturbed_stationary_magnet_A", 0.01): 3.05,
+}
+
+
+@pytest.mark.parametrize("trial, scale_error", sorted(SCALED_GYRO_ONLINE_MAX_DEG))
+def test_gated_filter_with_a_gyro_one_percent_off(shared_data, trial, scale_error):
+    from tests.support.paths import shared_data_file
+
+    tr = load_broad_trial(shared_data_file(f"broad/{trial}.mat"))
+    est = estimate(tr.imu.t_s, tr.imu.gyro_rad_s * (1.0 + scale_error), tr.imu.accel_m_s2, FilterParams())
+    sc = score_against_reference(est.t_s, est.q, tr.imu.accel_m_s2, tr.imu.t_s, tr.q_ref, tr.movement)
+    assert sc["gyrovert"]["inclination_rmse_deg"] < SCALED_GYRO_ONLINE_MAX_DEG[trial, scale_error]

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gyrovert.estimator import FilterParams, Status, estimate, metrics, tuning
-from tests.support.synth import G, coordinated_turn, specific_force_frd, static_record
+from tests.support.synth import G, coordinated_turn, piecewise_rate_motion, specific_force_frd, static_record
 
 ICM_ARW = tuning.arw_from_deg_s_per_sqrt_hz(2.8e-3)  # ICM-42688 class: 2.8 mdps/sqrt(Hz)
 ICM_VRW = tuning.vrw_from_ug_per_sqrt_hz(70.0)  # 70 ug/sqrt(Hz)
@@ -122,6 +122,34 @@ def test_recovery_rule_ends_the_gyro_only_time_when_the_acceleration_ends():
     assert recovery_t.size and 40.0 < recovery_t[0] < 44.0
     assert not est.gated[t > 45.0].any()
     assert err[t > 45.0].max() < 0.1
+
+
+def _spun_by_hand(scale_error: float):
+    """60 s of a spin at 400 deg/s about a body axis 45 deg off the vertical, with a hand's 4 m/s^2 of
+    translation (1.5 and 1.1 Hz), between rests; the gyro reads ``1 + scale_error`` times the rate."""
+    axis = np.array([1.0, 0.0, 1.0]) / math.sqrt(2.0)
+    segments = [(20.0, 0.0, 0.0, 0.0), (60.0, *(math.radians(400.0) * axis)), (10.0, 0.0, 0.0, 0.0)]
+    t, gyro, _, q = piecewise_rate_motion(segments, 200.0, seed=1)
+    moving = (t > 20.0) & (t < 80.0)
+    accel_ned = np.zeros((len(t), 3))
+    accel_ned[moving, 0] = 4.0 * np.sin(2.0 * math.pi * 1.5 * t[moving])
+    accel_ned[moving, 1] = 4.0 * np.cos(2.0 * math.pi * 1.1 * t[moving])
+    return t, gyro * (1.0 + scale_error), specific_force_frd(q, accel_ned), q, moving
+
+
+@pytest.mark.parametrize("scale_error", [0.01, -0.01])
+def test_gate_allows_the_gyro_scale_error_at_a_hands_rates(scale_error):
+    """1 % of 400 deg/s is 4 deg/s of gyro error (2.8 of it tilting): more than the bias bound of 2 deg/s the gate
+    used to allow, so it closed 3 s into the spin and, the hand never still, stayed closed while the tilt
+    followed the gyro (measured 67 deg RMSE). The scale error's share of the rate is allowed now: measured
+    3.2 deg RMSE, never gated (the rest is the complementary filter's lag behind a ramp, rate times tau)."""
+    t, gyro, accel, q, moving = _spun_by_hand(scale_error)
+    est = estimate(t, gyro, accel, FilterParams())
+    assert not est.gated[moving].any()
+    assert metrics.rmse(tilt_deg(est, q)[moving]) < 4.0
+    # a gyro that is 2 % off needs imu_scale_error to say so (measured 6.4 deg; 57 with the default 1 %)
+    t, gyro, accel, q, moving = _spun_by_hand(2.0 * scale_error)
+    assert metrics.rmse(tilt_deg(estimate(t, gyro, accel, FilterParams(imu_scale_error=0.02)), q)[moving]) < 8.0
 
 
 def test_gate_can_be_switched_off():

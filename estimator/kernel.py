@@ -320,7 +320,7 @@ def _reset(s, c, gx: float, gy: float, gz: float, ax: float, ay: float, az: floa
     _prime_low_pass(s, fx, fy, fz)
     _set3(s, S_RGX, gx, gy, gz)
     _set3(s, S_RAX, ax, ay, az)
-    for i in (S_REST_T, S_PLIN, S_PGYR, S_CRX, S_CRY, S_NERR, S_RAWN, S_GATED, S_GATED_T, S_ELAPSED,
+    for i in (S_REST_T, S_PLIN, S_PGYR, S_GGYR, S_CRX, S_CRY, S_NERR, S_RAWN, S_GATED, S_GATED_T, S_ELAPSED,
               S_HEAD_CONF, S_CW_OPEN, S_CW_T, S_AS_N, S_AS_DOT, S_GV_N, S_JX, S_JY, S_JZ, S_J_T):
         s[i] = 0.0
     s[S_TAU] = c.startup_tau_s if not c.plain else c.tau_s

@@ -42,8 +42,10 @@ filters on the step ``T0``:
    One recovery rule: the closed gate reopens, the low-pass restarting from the current sample, when an
    estimate-free test says that sample is gravity: the measured specific force has stayed near ``g`` for a
    window (the acceleration is over), or a steady coordinated turn gives the vertical (its rotation axis, step
-   2). There is no forced reopening on a timer: an acceleration that lasts (a loop, a 60-degree turn) is flown
-   on the gyro for as long as it lasts.
+   2); and, unaided, on the low-pass's vertical when the gyro alone is predicted to have become the worse of
+   the two (its error from the bias sigma and the scale error times the rate, the low-pass's from its norm
+   error: :func:`_gate_reopen`). There is no forced reopening on a timer: an acceleration that lasts (a loop,
+   a 60-degree turn) is flown on the gyro for as long as the gyro is the better estimate.
 6. *Gyro bias*: at rest (gyro and accelerometer steady over a window) the bias follows the mean gyro; in
    motion an integral of the correction rate (eq. 5: otherwise a bias ``b`` costs ``tau * b``); bounded.
 7. *Velocity observer* (``velocity_observer=True``, with GNSS velocity): once a heading is known (a course
@@ -179,6 +181,7 @@ S_NERR = _slots("gate_norm_err", 1, "m/s^2", "gate: mean |norm of filtered speci
 S_RAWN = _slots("gate_raw_norm_err", 1, "m/s^2", "gate: mean |norm of the norm_mean vector - g|")
 S_GATED = _slots("gated", 1, "bool", "1.0 while the gate is closed")
 S_GATED_T = _slots("gated_t", 1, "s", "time closed")
+S_GATED_ERR = _slots("gated_err", 1, "rad", "gate: the tilt error the gyro alone is predicted to make while closed")
 S_MX, S_MY, S_MZ = _slots("norm_mean", 3, "m/s^2",
                           "gate: the (compensated) specific force in I averaged over NORM_MEAN_S")
 S_ELAPSED = _slots("elapsed", 1, "s", "time since (re-)initialisation (or since the low-pass restarted)")
@@ -1091,7 +1094,7 @@ def _norm_test(s, c, dt: float, lx: float, ly: float, lz: float, mean_s: float =
 
 
 def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: float, ly: float,
-          lz: float, turn: bool, aided: bool):
+          lz: float, turn: bool, aided: bool, gyro_err_rate: float):
     """5. Gate: prolonged acceleration -> gyro only, with the recovery rule (module docstring). Returns
     (gated, recovery, restarted): ``restarted`` when the low-pass was restarted from this sample. ``aided``
     (velocity-aided) picks the norm statistic (:func:`_norm_error`)."""
@@ -1109,7 +1112,7 @@ def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: fl
             recovery = True
         gated = False
     elif gated:
-        gated, recovery, restarted = _gate_reopen(s, c, dt, phi, lx, ly, lz, aided)
+        gated, recovery, restarted = _gate_reopen(s, c, dt, phi, lx, ly, lz, aided, gyro_err_rate)
     else:
         s[S_CRX] += kg * (crx - s[S_CRX])
         s[S_CRY] += kg * (cry - s[S_CRY])
@@ -1123,6 +1126,7 @@ def _gate(s, c, dt: float, un: float, phi: float, crx: float, cry: float, lx: fl
                      or _norm_error(s, aided) > c.gate_norm_threshold_m_s2)
     if not gated:  # (so a gate that closes starts counting from 0)
         s[S_GATED_T] = 0.0
+        s[S_GATED_ERR] = 0.0
         if s[S_GATED] > 0.5:
             s[S_CRX] = 0.0
             s[S_CRY] = 0.0
@@ -1159,12 +1163,21 @@ def _norm_error(s, aided: bool) -> float:
     return min(s[S_RAWN], s[S_NERR]) if aided else s[S_NERR]
 
 
-def _gate_reopen(s, c, dt: float, phi: float, lx: float, ly: float, lz: float, aided: bool):
+def _gate_reopen(s, c, dt: float, phi: float, lx: float, ly: float, lz: float, aided: bool,
+                 gyro_err_rate: float):
     """The closed gate reopens when the filtered vertical agrees with the gyro's again and the measured specific
     force is near g (unaided, the low-pass's norm too; aided, :func:`_norm_error` is at most the measured one,
-    so that is all it asks); or, the recovery rule, when the measured specific force has been near g for a
-    window (the acceleration is over, but the low-pass still remembers it: it restarts from this sample)."""
+    so that is all it asks). The recovery rule ends it otherwise, in two ways: the measured specific force has
+    been near g for a window (the acceleration is over, but the low-pass still remembers it: it restarts from
+    this sample); or, unaided, the gyro alone is predicted to have become the worse estimate. Its error grows by
+    ``gyro_err_rate`` (the bias's sigma plus ``imu_scale_error`` times the rate); the low-pass's tilt error is at
+    most ``sqrt(2 e / g)`` for its norm error ``e = | |l| - g |`` (a horizontal acceleration ``a`` makes
+    ``e = a^2 / (2 g)`` and a tilt of ``a / g``; a vertical one, no tilt). Then the gate reopens on the low-pass's
+    vertical as it is: a hand that never holds still, a gyro worse than ``imu_scale_error`` says (BROAD with
+    the gyro 2 % off: the gate closed in the fast trials for 110 s). Velocity-aided the low-pass runs on the
+    intervals' means, whose norm error carries the differenced fixes' noise: no bound on a tilt there."""
     s[S_GATED_T] += dt
+    s[S_GATED_ERR] += dt * gyro_err_rate
     gated = True
     recovery = False
     restarted = False
@@ -1177,6 +1190,9 @@ def _gate_reopen(s, c, dt: float, phi: float, lx: float, ly: float, lz: float, a
         restarted = True
         recovery = True
         _restart_low_pass(s, lx, ly, lz)
+    elif not aided and s[S_GATED_ERR] > math.sqrt(2.0 * s[S_NERR] / c.gravity_m_s2):
+        gated = False
+        recovery = True
     return gated, recovery, restarted
 
 
@@ -1275,7 +1291,9 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     sxy = math.sqrt(ux * ux + uy * uy)
     crx = -phi * uy / sxy / dt_lp if sxy > 1e-12 else 0.0
     cry = phi * ux / sxy / dt_lp if sxy > 1e-12 else 0.0
-    gated, recovery, restarted = _gate(s, c, dt_lp, un, phi, crx, cry, lx, ly, lz, turn, velocity_aided)
+    gyro_err_rate = _bias_sigma(s, c, t) + c.imu_scale_error * math.sqrt(wx * wx + wy * wy + wz * wz)
+    gated, recovery, restarted = _gate(s, c, dt_lp, un, phi, crx, cry, lx, ly, lz, turn, velocity_aided,
+                                       gyro_err_rate)
     if recovery:
         status |= ST_RECOVERY
     if gated:
@@ -1319,10 +1337,11 @@ def _course_window(s, c, t: float, dt: float, ax: float, ay: float, az: float, v
 
 def _bias_sigma(s, c, t: float) -> float:
     """How well the gated filter knows the gyro bias (1 sigma per axis, rad/s), for the velocity observer's
-    start. After a rest, the bias is the mean gyro over it: the sample noise measured there over the samples
-    averaged (the rest time, at most the bias's averaging time ``bias_rest_tau_s``), plus the bias random walk
-    ``gyro_bias_walk_rad_s_sqrt_s`` since the rest ended; never more than the prior ``gyro_bias_sigma_rad_s``
-    (at most a third of ``bias_limit_rad_s``), which is all it knows without a rest (a start in flight)."""
+    start and the closed gate's predicted gyro error. After a rest, the bias is the mean gyro over it: the
+    sample noise measured there over the samples averaged (the rest time, at most the bias's averaging time
+    ``bias_rest_tau_s``), plus the bias random walk ``gyro_bias_walk_rad_s_sqrt_s`` since the rest ended; never
+    more than the prior ``gyro_bias_sigma_rad_s`` (at most a third of ``bias_limit_rad_s``), which is all it
+    knows without a rest (a start in flight)."""
     prior = c.gyro_bias_sigma_rad_s  # coefficients() bounds it by a third of bias_limit_rad_s
     if s[S_NOISE_T] <= 0.0:
         return prior

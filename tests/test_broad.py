@@ -130,21 +130,24 @@ def test_gated_filter_beats_vqf_on_the_means(gated_scores):
     assert check_online < 0.675  # VQF 2.1 online: 0.683
 
 
-# An uncalibrated gyro: BROAD's two trials of the fastest motion with the gyro reading 1 % high and 1 % low
-# (``imu_scale_error`` left at its 1 %). Measured online, with VQF 2.1 on the same samples beside it: trial 21
-# 7.28 / 4.57 deg (VQF 7.79 / 5.04), trial 28 4.59 / 2.91 (VQF 4.90 / 3.19). Before the gate allowed the scale
-# error's share of the rate (a hand's 400 deg/s: 4 deg/s) it closed there and stayed closed: 88.1 / 69.9 and
-# 31.6 / 22.2. Limits under VQF's.
+# An uncalibrated gyro: BROAD's two trials of the fastest motion with the gyro reading 1 % high and 1 % low, and
+# 2 % high (``imu_scale_error`` left at its 1 %). Measured online, with VQF 2.1 on the same samples beside it:
+# trial 21 7.28 / 4.57 / 10.70 deg (VQF 7.79 / 5.04 / 11.40), trial 28 4.59 / 2.91 / 6.86 (VQF 4.90 / 3.19 /
+# 7.13). Before the gate allowed the scale error's share of the rate (a hand's 400 deg/s: 4 deg/s) it closed there
+# and stayed closed: 88.1 / 69.9 and 31.6 / 22.2; at 2 %, before the recovery rule compared the gyro's predicted
+# error with the low-pass's, 117.5 and 49.4. Limits under VQF's.
 SCALED_GYRO_ONLINE_MAX_DEG = {
     ("21_undisturbed_fast_combined", -0.01): 7.6,
     ("21_undisturbed_fast_combined", 0.01): 4.8,
+    ("21_undisturbed_fast_combined", 0.02): 11.1,
     ("28_disturbed_stationary_magnet_A", -0.01): 4.8,
     ("28_disturbed_stationary_magnet_A", 0.01): 3.05,
+    ("28_disturbed_stationary_magnet_A", 0.02): 7.05,
 }
 
 
 @pytest.mark.parametrize("trial, scale_error", sorted(SCALED_GYRO_ONLINE_MAX_DEG))
-def test_gated_filter_with_a_gyro_one_percent_off(shared_data, trial, scale_error):
+def test_gated_filter_with_an_uncalibrated_gyro(shared_data, trial, scale_error):
     from tests.support.paths import shared_data_file
 
     tr = load_broad_trial(shared_data_file(f"broad/{trial}.mat"))

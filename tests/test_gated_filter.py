@@ -147,9 +147,14 @@ def test_gate_allows_the_gyro_scale_error_at_a_hands_rates(scale_error):
     est = estimate(t, gyro, accel, FilterParams())
     assert not est.gated[moving].any()
     assert metrics.rmse(tilt_deg(est, q)[moving]) < 4.0
-    # a gyro that is 2 % off needs imu_scale_error to say so (measured 6.4 deg; 57 with the default 1 %)
+    # a gyro 2 % off: with imu_scale_error saying so, measured 6.4 deg, never gated; with the default 1 % the gate
+    # closes, and the recovery rule reopens it once the gyro's predicted error (1 % of the rate, integrated)
+    # passes the low-pass's (from its norm error): 6.7 deg, gated 18 % of the spin (57 deg before that rule)
     t, gyro, accel, q, moving = _spun_by_hand(2.0 * scale_error)
     assert metrics.rmse(tilt_deg(estimate(t, gyro, accel, FilterParams(imu_scale_error=0.02)), q)[moving]) < 8.0
+    est = estimate(t, gyro, accel, FilterParams())
+    assert metrics.rmse(tilt_deg(est, q)[moving]) < 8.0
+    assert (est.status[moving] & Status.RECOVERY).any()
 
 
 def test_gate_can_be_switched_off():

@@ -33,6 +33,7 @@ bench: $(STAMP)
 	$(PY) -m pip install --quiet --disable-pip-version-check -e '.[test,bench,fast]'
 	$(PY) benchmarks/broad.py
 	$(PY) benchmarks/broad_imu_variants.py
+	$(PY) benchmarks/broad_reference_limits.py
 	$(PY) benchmarks/broad_heading.py
 	$(PY) benchmarks/speed.py
 

@@ -4,9 +4,10 @@ gyrovert and VQF side by side on the same changed samples.
 Accuracy has to carry over to IMUs the filter was not tuned on. Each variant applies one seeded change to the
 recorded gyro / accelerometer (in body FRD; VQF gets the same samples in BROAD's z-up frames): scale errors
 and misalignment of an uncalibrated part, offsets, more white noise, a lower sample rate (by averaging, as an
-IMU's delta-angle / delta-velocity output does; picking every n-th sample instead aliases a tap into a
-step), timestamp jitter. Printed per variant: the mean 6-axis inclination RMSE over the ten trials (BROAD's
-``movement`` samples against the optical reference), the ratio to VQF's, and the worst trial's ratio.
+IMU's delta-angle / delta-velocity output does; and by picking every n-th sample, as a register polled without
+a filter gives, which aliases a tap into a step), timestamp jitter. Printed per variant: the mean 6-axis
+inclination RMSE over the ten trials (BROAD's ``movement`` samples against the optical reference), the ratio
+to VQF's, and the worst trial's ratio.
 Same default parameters everywhere, except the rows that say what they declare.
 
     .venv/bin/python benchmarks/broad_imu_variants.py [--only NAME ...]
@@ -70,6 +71,12 @@ def _averaged(k: int):
     return change
 
 
+def _picked(k: int):
+    def change(t, gyro, accel, rng):  # every k-th sample, nothing averaged: a register polled without a filter
+        return t[::k], gyro[::k], accel[::k]
+    return change
+
+
 def _jitter(t, gyro, accel, rng):  # each timestamp off by up to 30 % of the period
     return t + rng.uniform(-0.3, 0.3, len(t)) * np.median(np.diff(t)), gyro, accel
 
@@ -89,6 +96,8 @@ VARIANTS = {  # name -> (change, gyrovert parameters)
     "accel noise 1.8 mg/rtHz": (_accel_noise, FilterParams()),
     "95 Hz (3 averaged)": (_averaged(3), FilterParams()),
     "48 Hz (6 averaged)": (_averaged(6), FilterParams()),
+    "95 Hz (every 3rd, aliased)": (_picked(3), FilterParams()),
+    "48 Hz (every 6th, aliased)": (_picked(6), FilterParams()),
     "timestamp jitter 30 %": (_jitter, FilterParams()),
 }
 

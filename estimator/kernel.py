@@ -1291,7 +1291,9 @@ def _gated_update(s, c, t: float, dt: float, gx: float, gy: float, gz: float, ax
     sxy = math.sqrt(ux * ux + uy * uy)
     crx = -phi * uy / sxy / dt_lp if sxy > 1e-12 else 0.0
     cry = phi * ux / sxy / dt_lp if sxy > 1e-12 else 0.0
-    gyro_err_rate = _bias_sigma(s, c, t) + c.imu_scale_error * math.sqrt(wx * wx + wy * wy + wz * wz)
+    gyro_err_rate = 0.0  # what the closed gate's recovery rule needs, unaided (_gate_reopen)
+    if s[S_GATED] > 0.5 and not velocity_aided:
+        gyro_err_rate = _bias_sigma(s, c, t) + c.imu_scale_error * math.sqrt(wx * wx + wy * wy + wz * wz)
     gated, recovery, restarted = _gate(s, c, dt_lp, un, phi, crx, cry, lx, ly, lz, turn, velocity_aided,
                                        gyro_err_rate)
     if recovery:

@@ -77,6 +77,22 @@ def test_same_seed_same_numbers_and_baseline_passes_on_itself(first, second):
     assert [r["sensors"] for r in a] == [r["sensors"] for r in b]
 
 
+def test_filter_options_reach_gyrovert_and_are_recorded(first, tmp_path):
+    """``gyrovert sim suite --gnss-vel-sigma-m-s 2`` runs gyrovert with that parameter (it used to be parsed and
+    ignored: every suite ran the defaults), says so, and records it; the references run as before."""
+    rc, out = _suite("--gnss-vel-sigma-m-s", "2.0", "--json", str(tmp_path / "s.json"))
+    assert rc == 0, out
+    assert "gnss_vel_sigma_m_s=2.0" in out
+    doc = json.loads((tmp_path / "s.json").read_text())
+    assert doc["filter_params"] == {"gnss_vel_sigma_m_s": 2.0}
+    assert json.loads((first[0] / "suite.json").read_text())["filter_params"] == {}
+    base, new = _runs(first[0] / "suite.json"), doc["runs"]
+    assert any(b["scores"]["gyrovert_aided"] != n["scores"]["gyrovert_aided"] for b, n in zip(base, new, strict=True))
+    assert [b["scores"]["vqf"] for b in base] == [n["scores"]["vqf"] for n in new]
+    rc, _ = _suite("--gnss-vel-sigma-m-s", "-1")
+    assert rc == 2
+
+
 def test_baseline_fails_on_a_doctored_baseline(first, tmp_path):
     doc = json.loads((first[0] / "suite.json").read_text())
     victim = doc["runs"][1]

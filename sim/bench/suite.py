@@ -32,6 +32,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from gyrovert.estimator import FilterParams
 from gyrovert.sim.bench import references
 from gyrovert.sim.bench.scoring import bias_floor_deg, score
 from gyrovert.sim.flight.airframes import AIRFRAMES, Airframe
@@ -128,9 +129,9 @@ def draw_spec(rng: np.random.Generator, airframe: Airframe, duration_s: float) -
     return imu, overrides, spec
 
 
-def _estimate(name: str, t, gyro, accel, streams) -> np.ndarray:
+def _estimate(name: str, t, gyro, accel, streams, params: FilterParams | None = None) -> np.ndarray:
     if name in GATED:
-        return references.gyrovert_estimate(t, gyro, accel, airspeed_m_s=streams.airspeed_m_s,
+        return references.gyrovert_estimate(t, gyro, accel, params=params, airspeed_m_s=streams.airspeed_m_s,
                                             vel_ned_m_s=streams.vel_ned_m_s, aided=name == "gyrovert_aided").q
     return references.run_reference(name, t, gyro, accel)
 
@@ -169,11 +170,12 @@ def fly_and_measure(spec: RunSpec, imu_name: str, overrides: dict, sensors: Sens
     return flight, streams
 
 
-def run_one(spec: RunSpec, sensor_overrides: dict | None = None) -> dict:
+def run_one(spec: RunSpec, sensor_overrides: dict | None = None, params: FilterParams | None = None) -> dict:
     """Fly, measure, estimate, score one run; a failure is recorded in the result (``error``), never raised.
 
     ``sensor_overrides`` replaces fields of the drawn :class:`SensorSpec` (after the draw, so nothing else
-    of the run changes): what-if runs, e.g. GNSS without latency."""
+    of the run changes): what-if runs, e.g. GNSS without latency. ``params``: gyrovert's parameters, aided and
+    unaided (default :class:`FilterParams`); the references run as they always do."""
     t_start = time.perf_counter()
     imu_name, overrides, sensors = drawn_conditions(spec, sensor_overrides)
     out: dict = {"id": spec.run_id, "split": spec.split, "airframe": spec.airframe, "manoeuvre": spec.manoeuvre,
@@ -197,7 +199,7 @@ def run_one(spec: RunSpec, sensor_overrides: dict | None = None) -> dict:
     out["estimator_errors"] = {}
     for name in ESTIMATORS:
         try:
-            q = _estimate(name, imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, streams)
+            q = _estimate(name, imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, streams, params)
         except references.UnavailableError as exc:
             out["unavailable"][name] = str(exc)
             continue

@@ -135,9 +135,21 @@ def _load_baseline(path: Path) -> list[dict]:
     return runs
 
 
+def _changed_params(params) -> dict:
+    """The fields of ``params`` that differ from the defaults (what ``--config`` and the filter options set)."""
+    import dataclasses
+
+    from gyrovert.estimator import FilterParams
+
+    default = FilterParams()
+    return {f.name: getattr(params, f.name) for f in dataclasses.fields(params)
+            if getattr(params, f.name) != getattr(default, f.name)}
+
+
 def run_suite(args: argparse.Namespace) -> int:
     from functools import partial
 
+    from gyrovert.mavlink_bridge.cli.filter_options import params_from_args
     from gyrovert.sim.bench.suite import (
         Margins,
         compare,
@@ -149,6 +161,7 @@ def run_suite(args: argparse.Namespace) -> int:
     )
 
     try:
+        params = params_from_args(args)
         specs = run_list("small" if args.small else "full", args.split, args.seed, args.rate_hz, args.seeds)
         margins = Margins(args.margin_rel, args.margin_rmse, args.margin_max)
         jobs = args.jobs if args.jobs is not None else min(2, os.cpu_count() or 1)
@@ -162,7 +175,10 @@ def run_suite(args: argparse.Namespace) -> int:
     if args.only:
         specs = [s for s in specs if args.only in s.run_id]
     t0 = time.perf_counter()
-    one = partial(run_one, sensor_overrides=sensor_overrides)
+    changed = _changed_params(params)
+    if changed:
+        print(f"gyrovert's parameters (aided and unaided): {', '.join(f'{k}={v}' for k, v in changed.items())}")
+    one = partial(run_one, sensor_overrides=sensor_overrides, params=params)
     if jobs == 1 or len(specs) <= 1:
         results = [one(s) for s in specs]
     else:
@@ -181,8 +197,8 @@ def run_suite(args: argparse.Namespace) -> int:
     junit_path = args.junit or (args.output / "suite.junit.xml" if args.output else None)
     doc = {"suite": "gyrovert sim suite", "size": "small" if args.small else "full", "split": args.split,
            "sensor_overrides": {k: list(v) if isinstance(v, tuple) else v for k, v in sensor_overrides.items()},
-           "master_seed": args.seed, "margins": margins.__dict__, "wall_s": total, "runs": results,
-           "summary": summarise(results)}
+           "filter_params": changed, "master_seed": args.seed, "margins": margins.__dict__, "wall_s": total,
+           "runs": results, "summary": summarise(results)}
     for path, data in ((json_path, (json.dumps(doc, indent=1, allow_nan=True) + "\n").encode()),
                        (junit_path, junit_xml(results, regressions, args.fail_on_target, total))):
         if path is not None:

@@ -12,7 +12,7 @@ from . import kernel as K
 from ._compiled import compiled
 from .params import FilterParams
 from .types import Attitude, FilterState, ImuSample
-from .velocity_observer import O_BA
+from .velocity_observer import O_BA, O_RK
 
 _tuple_new = tuple.__new__
 
@@ -92,6 +92,14 @@ def observer_accel_bias_m_s2(state: FilterState) -> tuple[float, float, float] |
     velocity, ``accel_bias_sigma_m_s2`` > 0)."""
     observer = state_memory(state).get("observer")
     return None if observer is None else tuple(float(v) for v in observer[O_BA:O_BA + 3])
+
+
+def observer_gnss_noise_scale(state: FilterState) -> float | None:
+    """The scale on the declared GNSS velocity variance that the velocity observer's innovations have shown (1:
+    consistent with ``gnss_vel_sigma_m_s``; at most ``velocity_observer.NOISE_SCALE_MAX``), or None when the
+    state has no memory yet."""
+    observer = state_memory(state).get("observer")
+    return None if observer is None else max(float(observer[O_RK]), 1.0)
 
 
 def replace_memory(state: FilterState, **groups) -> FilterState:

@@ -251,8 +251,10 @@ class FilterParams:
     gnss_vel_sigma_m_s: float = 0.3
     """Velocity observer, yaw Gaussian sum and the gated filter's velocity tests: 1-sigma noise of a GNSS
     horizontal velocity in flight (m/s; vertical twice that). The heading windows' and the aided norm test's
-    thresholds stand above the noise it implies. Default 0.3 m/s: a u-blox M8/M9 reports 0.05-0.2 static and
-    more in flight; ArduPilot's EKF3 uses the same 0.3 (EK3_VELNE_M_NSE)."""
+    thresholds stand above the noise it implies. It is a floor for the observer: when its normalised innovations
+    show a noisier receiver it scales the variance up, to four times this at most (twice the sigma). Default
+    0.3 m/s: a u-blox M8/M9 reports 0.05-0.2 static and more in flight; ArduPilot's EKF3 uses the same 0.3
+    (EK3_VELNE_M_NSE)."""
 
     imu_scale_error: float = 0.01
     """Velocity observer and the gated filter's gate: scale-factor plus misalignment uncertainty of the

@@ -88,7 +88,9 @@ O_PF = 48
 O_PDT = 51
 O_BA = 52  # accelerometer bias (3), m/s^2, body FRD; kept across a restart
 O_SG = 55  # gyro scale-factor errors (3, fraction): measured rate_i = (1 + k_i) omega_i + bias_i; kept likewise
-O_P = 58  # covariance (16 x 16, row-major); left as it was when the observer stops (the sensor errors' variances
+O_RK = 58  # GNSS velocity noise: the variance scale on gnss_vel_sigma_m_s^2 the innovations show (>= 1); kept
+O_NISM = 59  # mean normalised innovation squared over the last NIS_FIXES fixes (3 when consistent); kept
+O_P = 60  # covariance (16 x 16, row-major); left as it was when the observer stops (the sensor errors' variances
 # carry over to the next start; zero: never estimated, the prior)
 O_A = O_P + N_ERR * N_ERR  # scratch: Phi P (16 x 16), then P H^T (16 x 3) and the gain (16 x 3)
 O_E = O_A + N_ERR * N_ERR  # scratch: the transition's blocks E_tb, E_vt, E_vb, E_tk, E_vk (3 x 3 each)
@@ -96,6 +98,14 @@ O_H = O_E + 45  # scratch: H's dtheta block (3 x 3) and its dL column (3)
 O_RB = O_H + 12  # ring buffer: RB_N entries of (t, Cn, Ce, Cd)
 RB_N = 48
 OBS_SIZE = O_RB + 4 * RB_N
+NIS_FIXES = 20.0
+"""Fixes over which the innovations' consistency is averaged (2-4 s at 5-10 Hz), and the time constant, in fixes,
+with which the GNSS noise scale follows it."""
+NOISE_SCALE_MAX = 4.0
+"""The most the innovations may scale the declared GNSS velocity variance: a receiver up to twice as noisy as
+``gnss_vel_sigma_m_s`` says. Beyond that the innovations are not the receiver's noise but the model's (the
+2.9-Hz IMU of a telemetry log: unbounded, the scale fed on itself there, 3.80 -> 12.99 deg against the
+autopilot; bounded at 4, 3.84), and a larger variance would only take the fixes' weight away."""
 O_COV_STEP_S = 0.02
 """Covariance propagation step (s): short against the attitude dynamics, long against the IMU period."""
 O_START_TILT_SIGMA_RAD = math.radians(2.0)
@@ -176,7 +186,7 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     d = b + O_P
     for i in range(3):
         s[d + i * (N_ERR + 1)] = tilt_sigma_rad * tilt_sigma_rad
-        s[d + (3 + i) * (N_ERR + 1)] = (c.gnss_vel_sigma_m_s ** 2
+        s[d + (3 + i) * (N_ERR + 1)] = (c.gnss_vel_sigma_m_s ** 2 * _noise_scale(s, b)
                                         + (an * an + ae * ae + ad * ad) * (0.5 * c.gnss_max_latency_s) ** 2)
         s[d + (6 + i) * (N_ERR + 1)] = bias_sigma_rad_s * bias_sigma_rad_s
     _carry_sensor_error(s, b, 10, O_BA, var_ba, c.accel_bias_sigma_m_s2)
@@ -431,14 +441,15 @@ def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float) -> bool:
     ye = ze - (s[b + O_VN + 1] - dce)
     yd = zd - (s[b + O_VN + 2] - dcd)
     _measurement_rows(s, b, c, t, td, dcn, dce, dcd - g * lat)
-    sig_h = c.gnss_vel_sigma_m_s
-    s_mat = _innovation_covariance(s, b, sig_h * sig_h, 4.0 * sig_h * sig_h)
+    var_h = c.gnss_vel_sigma_m_s * c.gnss_vel_sigma_m_s * _noise_scale(s, b)
+    s_mat = _innovation_covariance(s, b, var_h, 4.0 * var_h)
     inv = _inverse3(s_mat)
     if inv[9] <= 0.0:
         return False
     nis = (yn * (inv[0] * yn + inv[1] * ye + inv[2] * yd) + ye * (inv[3] * yn + inv[4] * ye + inv[5] * yd)
            + yd * (inv[6] * yn + inv[7] * ye + inv[8] * yd))
     s[b + O_NIS] = nis
+    _follow_noise(s, b, c, nis)
     if nis > c.gnss_innovation_gate * c.gnss_innovation_gate:
         s[b + O_N_REJ] += 1.0
         if t - s[b + O_LAST_OK_T] > c.aiding_timeout_s:
@@ -449,6 +460,25 @@ def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float) -> bool:
     s[b + O_LAST_OK_T] = t
     s[b + O_N_FIX] += 1.0
     return True
+
+
+def _noise_scale(s, b: int) -> float:
+    """The GNSS velocity variance's scale (>= 1; 1 before any fix)."""
+    return max(s[b + O_RK], 1.0)
+
+
+def _follow_noise(s, b: int, c, nis: float) -> None:
+    """Innovation consistency (as in Mehra's adaptive filtering): with the right noise the normalised innovation
+    squared averages 3 (three components). A receiver noisier than ``gnss_vel_sigma_m_s`` shows a larger mean;
+    the variance's scale follows it up, never below 1 (the declared noise is a floor, not an estimate to lower)
+    nor above :data:`NOISE_SCALE_MAX`. Each fix counts at most up to the innovation gate, so a glitch moves it
+    by one fix's share only."""
+    gate2 = c.gnss_innovation_gate * c.gnss_innovation_gate
+    if s[b + O_NISM] <= 0.0:
+        s[b + O_NISM] = 3.0
+    s[b + O_NISM] += (min(nis, gate2) - s[b + O_NISM]) / NIS_FIXES
+    k = _noise_scale(s, b)
+    s[b + O_RK] = min(max(1.0, k * (1.0 + (s[b + O_NISM] / 3.0 - 1.0) / NIS_FIXES)), NOISE_SCALE_MAX)
 
 
 def _measurement_rows(s, b: int, c, t: float, td: float, fn: float, fe: float, fd: float) -> None:

@@ -10,7 +10,12 @@ import pytest
 from gyrovert.estimator import FilterParams, estimate, metrics
 from gyrovert.estimator import kernel as K
 from gyrovert.estimator import velocity_observer as V
-from gyrovert.estimator.complementary import coefficients, initial_state_vector, observer_accel_bias_m_s2
+from gyrovert.estimator.complementary import (
+    coefficients,
+    initial_state_vector,
+    observer_accel_bias_m_s2,
+    observer_gnss_noise_scale,
+)
 from gyrovert.estimator.types import Status
 from gyrovert.sim.vfc.virtual_fc import synthetic_source
 from tests.support.paths import shared_data_file
@@ -148,6 +153,36 @@ def _two_minutes_of_s_turns():
     for i in range(0, n - 20, 20):
         vel[i + 20] = src.vel_ned_m_s[i] + rng.normal(0.0, 0.1, 3)
     return src, vel
+
+
+def _s_turn_fixes(src, sigma_m_s: float) -> np.ndarray:
+    n = len(src.t_s)
+    vel = np.full((n, 3), np.nan)
+    rng = np.random.default_rng(7)
+    for i in range(0, n - 20, 20):
+        vel[i + 20] = src.vel_ned_m_s[i] + rng.normal(0.0, sigma_m_s, 3)
+    return vel
+
+
+def test_a_receiver_noisier_than_declared_shows_in_the_innovations():
+    """The two minutes of S-turns with GNSS velocity noise of 0.6 m/s, twice the declared ``gnss_vel_sigma_m_s``
+    (0.3). The normalised innovations average more than 3 and the observer scales the fixes' variance up
+    (measured 2.75 of the true 4); the tilt over the last minute is then 0.157 deg RMSE, against 0.141 with
+    0.6 declared and 0.170 before the scale followed the innovations. A receiver better than declared leaves
+    the declared noise as it is (the scale never goes below 1)."""
+    src, _ = _two_minutes_of_s_turns()
+    late = src.t_s - src.t_s[0] > 60.0
+    rmse = {}
+    for declared in (0.3, 0.6):
+        est = estimate(src.t_s, src.gyro_rad_s, src.accel_m_s2, FilterParams(gnss_vel_sigma_m_s=declared),
+                       vel_ned_m_s=_s_turn_fixes(src, 0.6))
+        err = np.degrees(metrics.inclination_error_rad(est.q, src.q_true))
+        rmse[declared] = math.sqrt(np.mean(err[late] ** 2))
+        if declared == 0.3:
+            assert 2.0 < observer_gnss_noise_scale(est.final_state) <= 4.0
+    assert rmse[0.3] < 1.15 * rmse[0.6], f"{rmse[0.3]:.3f} deg with the scale, {rmse[0.6]:.3f} declared"
+    est = estimate(src.t_s, src.gyro_rad_s, src.accel_m_s2, FilterParams(), vel_ned_m_s=_s_turn_fixes(src, 0.1))
+    assert observer_gnss_noise_scale(est.final_state) == 1.0
 
 
 @pytest.mark.parametrize("bias_m_s2", [(0.12, -0.06, 0.05), (-0.08, 0.10, -0.04)])

@@ -59,8 +59,9 @@ def rms(x: np.ndarray, m: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x[m] ** 2)))
 
 
-def limits(q: np.ndarray, q_ref: np.ndarray, scored: np.ndarray) -> tuple[float, float, float, float]:
-    """(RMSE as scored, best shift in samples, RMSE after shift and rotation, a perfect estimator's RMSE)."""
+def limits(q: np.ndarray, q_ref: np.ndarray, scored: np.ndarray) -> tuple[float, float, float, float, float]:
+    """(RMSE as scored, best shift in samples, RMSE after shift and rotation, a perfect estimator's RMSE, the
+    rotation's angle in deg)."""
     est, ref = body_vertical(q), body_vertical(q_ref)
     m = scored & np.all(np.isfinite(ref), axis=1)
     m[:3] = m[-3:] = False  # the interpolation's clamped ends
@@ -72,14 +73,15 @@ def limits(q: np.ndarray, q_ref: np.ndarray, scored: np.ndarray) -> tuple[float,
     residual, s, c = min(fits, key=lambda f: f[0])
     perfect = shifted(ref, -s) @ c.T  # the reference moved the other way: what a perfect estimate looks like
     m2 = m & np.all(np.isfinite(perfect), axis=1)
-    return rms(angle_deg(est, ref), m), float(s), residual, rms(angle_deg(perfect, ref), m2)
+    angle = float(np.degrees(np.arccos(np.clip((np.trace(c) - 1.0) / 2.0, -1.0, 1.0))))
+    return rms(angle_deg(est, ref), m), float(s), residual, rms(angle_deg(perfect, ref), m2), angle
 
 
 def main() -> int:
     if not DATA.exists():
         print(f"BROAD data not found at {DATA} (it lives in ../shared/data on the project's machines)")
         return 1
-    print("| trial | gyrovert: scored / shift / own / perfect | VQF: scored / shift / own / perfect |")
+    print("| trial | gyrovert: scored / shift [samples] / rotation [deg] / own / perfect | VQF: the same |")
     print("|---|---|---|")
     rows = []
     for trial in TRIALS:
@@ -88,12 +90,12 @@ def main() -> int:
         g = limits(estimate(tr.imu.t_s, tr.imu.gyro_rad_s, tr.imu.accel_m_s2).q, tr.q_ref, tr.movement)
         v = limits(vqf_online(raw), raw["q_ref"], tr.movement)
         rows.append(g + v)
-        print(f"| {trial[:2]} | {g[0]:.3f} / {g[1]:+.2f} / {g[2]:.3f} / {g[3]:.3f} | "
-              f"{v[0]:.3f} / {v[1]:+.2f} / {v[2]:.3f} / {v[3]:.3f} |", flush=True)
+        print(f"| {trial[:2]} | {g[0]:.3f} / {g[1]:+.2f} / {g[4]:.2f} / {g[2]:.3f} / {g[3]:.3f} | "
+              f"{v[0]:.3f} / {v[1]:+.2f} / {v[4]:.2f} / {v[2]:.3f} / {v[3]:.3f} |", flush=True)
     r = np.mean(rows, axis=0)
-    print(f"| mean | {r[0]:.3f} / - / {r[2]:.3f} / {r[3]:.3f} | {r[4]:.3f} / - / {r[6]:.3f} / {r[7]:.3f} |")
-    print(f"\nown error (after the fitted shift and rotation): gyrovert / VQF = {r[2] / r[6]:.3f}; a perfect "
-          f"estimator as scored / VQF as scored = {r[3] / r[4]:.3f} (the online target is 0.85)")
+    print(f"| mean | {r[0]:.3f} / - / - / {r[2]:.3f} / {r[3]:.3f} | {r[5]:.3f} / - / - / {r[7]:.3f} / {r[8]:.3f} |")
+    print(f"\nown error (after the fitted shift and rotation): gyrovert / VQF = {r[2] / r[7]:.3f}; a perfect "
+          f"estimator as scored / VQF as scored = {r[3] / r[5]:.3f} (the online target is 0.85)")
     return 0
 
 

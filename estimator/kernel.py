@@ -132,6 +132,14 @@ a strong wind) makes the fixes inconsistent, and the observer's recovery rule re
 NORM_MEAN_S = 0.1
 """The gate's norm test averages the specific force (in I) over this long first: many periods of any engine or
 propeller vibration (20 Hz and up), short against the onset of a manoeuvre."""
+FIX_TIMEOUT_PERIODS = 2.5
+"""The course alignment's window is broken by a lost fix when the next one is later than ``aiding_timeout_s`` or
+this many fix intervals, whichever is longer: the next fix is due one interval after the last, so a limit of one
+interval (the 1-s default at a 1-Hz receiver) broke every window at its first late fix, and no course
+alignment ever closed (the suite at 1 Hz: 0.94 deg aided mean, 0.54 with this); 2.5 intervals ride out the
+jitter and one lost fix. The other GNSS timeouts (the observer's stop rule, the gated filter's velocity
+interval after the heading is known) stay at ``aiding_timeout_s``: lengthened the same way, the 2.9-Hz
+telemetry tlog went from 3.84 to 5.55 deg, while the 1-Hz suite gained only 0.54 -> 0.51."""
 HEADING_CONFIRM_RAD = math.radians(30.0)
 """A heading window confirms the alignment when its horizontal velocity change is three times
 ``heading_min_dv_m_s`` and points within this of the attitude's prediction: the range over which the velocity
@@ -195,6 +203,7 @@ S_GV_T = _slots("vel_t", 1, "s", "its time")
 S_PFX, S_PFY, S_PFZ = _slots("prev_accel", 3, "m/s^2", "the previous sample's specific force, body FRD")
 S_GAN, S_GAE, S_GAD = _slots("vel_accel", 3, "m/s^2", "the acceleration between the last two fixes, NED")
 S_GV_N = _slots("vel_n", 1, "count", "velocity samples since initialisation (the interval is valid when >= 1)")
+S_FIX_DT = _slots("vel_dt", 1, "s", "the GNSS fix interval, tracked (0 before two fixes)")
 S_JX, S_JY, S_JZ = _slots("interval", 3, "m/s", "specific force integrated in I since the last velocity sample")
 S_J_T = _slots("interval_t", 1, "s", "duration of that integral")
 S_HEAD_KNOWN = _slots("heading_known", 1, "1",
@@ -991,12 +1000,23 @@ def _windows_agree(s, c, aw: float, ax: float, ay: float, az: float) -> bool:
                                  limit)
 
 
+def _fix_timeout(s, c) -> float:
+    """The longest interval between two fixes inside one course window (s): ``aiding_timeout_s``, or
+    :data:`FIX_TIMEOUT_PERIODS` fix intervals when that is longer (a 1-Hz receiver)."""
+    return max(c.aiding_timeout_s, FIX_TIMEOUT_PERIODS * s[S_FIX_DT])
+
+
 def _take_fix(s, t: float, vn: float, ve: float, vd: float) -> None:
     """The fix becomes the interval's start; the acceleration since the previous one is kept for a start of
     the velocity observer (the fix is late by the latency, and in a dash that is what its velocity is off by)."""
     dt = t - s[S_GV_T]
     if s[S_GV_N] > 0.5 and dt > 0.0:
         _set3(s, S_GAN, (vn - s[S_GVN]) / dt, (ve - s[S_GVE]) / dt, (vd - s[S_GVD]) / dt)
+        # the fix interval: a mean that a dropout's long interval moves by a quarter of one interval only
+        if s[S_FIX_DT] <= 0.0:
+            s[S_FIX_DT] = dt
+        else:
+            s[S_FIX_DT] += 0.25 * (min(dt, 2.0 * s[S_FIX_DT]) - s[S_FIX_DT])
     _set3(s, S_GVN, vn, ve, vd)
     s[S_GV_T] = t
     s[S_GV_N] += 1.0
@@ -1315,7 +1335,7 @@ def _course_window(s, c, t: float, dt: float, ax: float, ay: float, az: float, v
     """The course alignment's window (a wing-borne vehicle, observer not running): the specific force is
     integrated in I from one fix on; a fix at least ``COURSE_WINDOW_S`` later, faster than
     ``COURSE_MIN_SPEED_M_S``, closes it and :func:`_align_on_course` starts the observer; otherwise (or when the
-    fixes stop for ``aiding_timeout_s``) a new window opens at the fix."""
+    fixes stop for :func:`_fix_timeout`) a new window opens at the fix."""
     if s[S_CW_OPEN] > 0.5:
         jx, jy, jz = rotate_body_to_earth(s[S_IW], s[S_IX], s[S_IY], s[S_IZ], ax, ay, az)
         s[S_CWX] += jx * dt
@@ -1324,7 +1344,7 @@ def _course_window(s, c, t: float, dt: float, ax: float, ay: float, az: float, v
         s[S_CW_T] += dt
     if not fix:
         return
-    fresh = s[S_CW_OPEN] > 0.5 and t - s[S_CW_FIX_T] <= c.aiding_timeout_s
+    fresh = s[S_CW_OPEN] > 0.5 and t - s[S_CW_FIX_T] <= _fix_timeout(s, c)
     if (fresh and s[S_CW_T] >= COURSE_WINDOW_S and vn * vn + ve * ve > COURSE_MIN_SPEED_M_S * COURSE_MIN_SPEED_M_S
             and _align_on_course(s, c, t, vn, ve, vd)):
         s[S_CW_OPEN] = 0.0

@@ -190,8 +190,9 @@ class FilterParams:
     aiding_timeout_s: float = 1.0
     """Gated filter: airspeed older than this (s) is no longer used, nor velocity for the rest and motion tests;
     before the heading is first known the velocity interval runs on through a GNSS dropout up to
-    ``hold_gap_s``, on the gyro. Velocity observer: none of its fixes accepted for this long stops it.
-    Default 1 s."""
+    ``hold_gap_s``, on the gyro. Velocity observer: none of its fixes accepted for this long stops it. The
+    course alignment's window allows this or 2.5 fix intervals between two fixes, whichever is longer (a 1-Hz
+    receiver). Default 1 s."""
 
     turn_vertical: bool = True
     """Gated filter, unaided: in a steady coordinated turn take the vertical from the rotation axis (which

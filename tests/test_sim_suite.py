@@ -93,6 +93,17 @@ def test_filter_options_reach_gyrovert_and_are_recorded(first, tmp_path):
     assert rc == 2
 
 
+def test_a_one_hz_receiver_still_aligns_on_the_course(tmp_path):
+    """The small suite's c172x turn with GNSS at 1 Hz: the course alignment's window used to break at every
+    fix later than the 1-s aiding_timeout_s, that is at every other fix of a 1-Hz receiver, and the aligned
+    start came late (measured 0.79 / 1.5 deg aided); its limit is now 2.5 fix intervals: 0.48 / 1.2."""
+    rc, out = _suite("--set", "gnss_rate_hz=1", "--only", "c172x/turn60", "--json", str(tmp_path / "s.json"))
+    assert rc == 0, out
+    (run,) = _runs(tmp_path / "s.json")
+    assert run["sensors"]["gnss_rate_hz"] == 1.0
+    assert run["scores"]["gyrovert_aided"]["tilt_rmse_deg"] < 0.6
+
+
 def test_baseline_fails_on_a_doctored_baseline(first, tmp_path):
     doc = json.loads((first[0] / "suite.json").read_text())
     victim = doc["runs"][1]

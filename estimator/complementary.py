@@ -12,7 +12,7 @@ from . import kernel as K
 from ._compiled import compiled
 from .params import FilterParams
 from .types import Attitude, FilterState, ImuSample
-from .velocity_observer import O_BA, O_RK
+from .velocity_observer import O_BA, obs_noise_scale
 
 _tuple_new = tuple.__new__
 
@@ -99,7 +99,7 @@ def observer_gnss_noise_scale(state: FilterState) -> float | None:
     consistent with ``gnss_vel_sigma_m_s``; at most ``velocity_observer.NOISE_SCALE_MAX``), or None when the
     state has no memory yet."""
     observer = state_memory(state).get("observer")
-    return None if observer is None else max(float(observer[O_RK]), 1.0)
+    return None if observer is None else float(obs_noise_scale(observer, 0))
 
 
 def replace_memory(state: FilterState, **groups) -> FilterState:

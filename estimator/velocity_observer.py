@@ -186,7 +186,7 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     d = b + O_P
     for i in range(3):
         s[d + i * (N_ERR + 1)] = tilt_sigma_rad * tilt_sigma_rad
-        s[d + (3 + i) * (N_ERR + 1)] = (c.gnss_vel_sigma_m_s ** 2 * _noise_scale(s, b)
+        s[d + (3 + i) * (N_ERR + 1)] = (c.gnss_vel_sigma_m_s ** 2 * obs_noise_scale(s, b)
                                         + (an * an + ae * ae + ad * ad) * (0.5 * c.gnss_max_latency_s) ** 2)
         s[d + (6 + i) * (N_ERR + 1)] = bias_sigma_rad_s * bias_sigma_rad_s
     _carry_sensor_error(s, b, 10, O_BA, var_ba, c.accel_bias_sigma_m_s2)
@@ -441,7 +441,7 @@ def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float) -> bool:
     ye = ze - (s[b + O_VN + 1] - dce)
     yd = zd - (s[b + O_VN + 2] - dcd)
     _measurement_rows(s, b, c, t, td, dcn, dce, dcd - g * lat)
-    var_h = c.gnss_vel_sigma_m_s * c.gnss_vel_sigma_m_s * _noise_scale(s, b)
+    var_h = c.gnss_vel_sigma_m_s * c.gnss_vel_sigma_m_s * obs_noise_scale(s, b)
     s_mat = _innovation_covariance(s, b, var_h, 4.0 * var_h)
     inv = _inverse3(s_mat)
     if inv[9] <= 0.0:
@@ -462,7 +462,7 @@ def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float) -> bool:
     return True
 
 
-def _noise_scale(s, b: int) -> float:
+def obs_noise_scale(s, b: int) -> float:
     """The GNSS velocity variance's scale (>= 1; 1 before any fix)."""
     return max(s[b + O_RK], 1.0)
 
@@ -477,7 +477,7 @@ def _follow_noise(s, b: int, c, nis: float) -> None:
     if s[b + O_NISM] <= 0.0:
         s[b + O_NISM] = 3.0
     s[b + O_NISM] += (min(nis, gate2) - s[b + O_NISM]) / NIS_FIXES
-    k = _noise_scale(s, b)
+    k = obs_noise_scale(s, b)
     s[b + O_RK] = min(max(1.0, k * (1.0 + (s[b + O_NISM] / 3.0 - 1.0) / NIS_FIXES)), NOISE_SCALE_MAX)
 
 

@@ -97,11 +97,29 @@ def fly(scenario: Scenario, aircraft: str | None = None, duration_s: float | Non
         progress(k * period, plan.duration_s)
     rec = rec[:k]
     euler = rec[:, 1:4]
+    q = quaternion.from_euler_array(euler[:, 0], euler[:, 1], euler[:, 2])
     return Flight(
         scenario=scenario.name, aircraft=aircraft, rate_hz=rate_hz, t_s=rec[:, 0].copy(),
-        q=quaternion.from_euler_array(euler[:, 0], euler[:, 1], euler[:, 2]), euler_rad=euler.copy(),
-        gyro_rad_s=rec[:, 4:7].copy(), specific_force_m_s2=rec[:, 7:10].copy(), vel_ned_m_s=rec[:, 10:13].copy(),
+        q=q, euler_rad=euler.copy(),
+        gyro_rad_s=interval_rates(rec[:, 0], q, rec[:, 4:7]), specific_force_m_s2=rec[:, 7:10].copy(),
+        vel_ned_m_s=rec[:, 10:13].copy(),
         airspeed_m_s=rec[:, 13].copy(), altitude_m=rec[:, 14].copy(), phases=phases)
+
+
+def interval_rates(t_s: np.ndarray, q: np.ndarray, rates_rad_s: np.ndarray) -> np.ndarray:
+    """The IMU's truth rate for each sample: the mean body rate over ``(t[k-1], t[k]]`` that turns the recorded
+    truth attitude ``q[k-1]`` into ``q[k]`` (``metrics.reference_rates_rad_s``), as an integrating gyro measures
+    it and as the estimator integrates a sample; the first sample keeps JSBSim's rate. Why: JSBSim's body rates
+    read after a step lead the attitude it reports for that step by one step (``metrics.gyro_delay_s`` on the
+    truth: -1.00 samples on every scenario, at 100 and 400 Hz), so that the perfect gyro integrated from the true
+    start left the truth by up to 1.2 deg in the f16's roll reversal at 100 Hz (0.13 with the interval's rate):
+    error every filter paid that no IMU makes."""
+    from gyrovert.estimator import metrics
+
+    out = np.array(rates_rad_s, dtype=float, copy=True)
+    if len(t_s) > 1:
+        out[1:] = metrics.reference_rates_rad_s(np.asarray(t_s, float), q)
+    return out
 
 
 def _row(t: float, s: FlightState) -> list[float]:

@@ -10,7 +10,14 @@ import numpy as np
 
 from . import kernel as K
 from ._compiled import compiled
-from .complementary import _DEFAULT_COEF, coefficients, initial_state_vector, state_from_vector, state_to_vector
+from .complementary import (
+    _DEFAULT_COEF,
+    coefficients,
+    earth_terms,
+    initial_state_vector,
+    state_from_vector,
+    state_to_vector,
+)
 from .heading import HeadingEstimate, HeadingParams, estimate_heading
 from .params import FilterParams
 from .quaternion import advance_array, conjugate_array, rotate_array, to_euler_array
@@ -85,7 +92,8 @@ def _as_columns(name: str, values, n: int, width: int) -> np.ndarray:
 
 def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
              initial_state: FilterState | None = None, *, airspeed_m_s=None, vel_ned_m_s=None,
-             backend: str | None = None, mag=None, heading_params: HeadingParams | None = None) -> Estimate:
+             backend: str | None = None, mag=None, heading_params: HeadingParams | None = None,
+             _time_reversed: bool = False) -> Estimate:
     """Run the filter over a whole record; the same numbers as calling ``update`` per sample.
 
     ``t_s`` (N,) in s, ``gyro_rad_s`` (N, 3) in rad/s, ``accel_m_s2`` (N, 3) specific force in m/s^2,
@@ -94,7 +102,8 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
     ``backend``: None / "auto" (compiled when numba is installed), "python" or "numba"; the same numbers.
     ``mag`` (N, 3), body FRD, any unit, NaN where not measured: the heading stage
     (:mod:`gyrovert.estimator.heading`, ``heading_params``) then corrects the yaw of ``q``; roll and pitch
-    are unchanged.
+    are unchanged. ``_time_reversed`` (private): the record is the offline estimate's backward pass, whose
+    Earth's rate is negated with its gyro (:func:`~estimator.complementary.earth_terms`).
     """
     params = params if params is not None else _DEFAULT_PARAMS
     t = np.asarray(t_s, dtype=float).reshape(-1)
@@ -105,6 +114,8 @@ def estimate(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = None,
     vel = None if vel_ned_m_s is None else _as_columns("vel_ned_m_s", vel_ned_m_s, n, 3)
 
     c = coefficients(params) if params is not _DEFAULT_PARAMS else _DEFAULT_COEF
+    if _time_reversed and params.latitude_deg is not None:
+        c = c._replace(**earth_terms(params.latitude_deg, time_reversed=True))
     s = state_to_vector(initial_state, c) if initial_state is not None else initial_state_vector(params)
     q_out = np.empty((n, 4))
     rates = np.empty((n, 3))
@@ -235,7 +246,7 @@ def estimate_offline(t_s, gyro_rad_s, accel_m_s2, params: FilterParams | None = 
     vel_back = None if vel_ned_m_s is None else _late_again(t_back, -np.asarray(vel_ned_m_s, float)[::-1],
                                                              _latency_s(fwd.final_state))
     bwd = estimate(t_back, gyro_back, accel[::-1], params, initial_state=_time_reversed(fwd.final_state, t_back[0]),
-                   airspeed_m_s=as_back, vel_ned_m_s=vel_back, backend=backend)
+                   airspeed_m_s=as_back, vel_ned_m_s=vel_back, backend=backend, _time_reversed=True)
     u_f = _up_in_body(fwd.q)
     if airspeed_m_s is None and vel_ned_m_s is None:
         u = _zero_phase_up(t, gyro, accel, fwd, bwd, u_f, params, backend)

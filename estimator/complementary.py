@@ -20,6 +20,27 @@ __all__ = ["ComplementaryFilter", "coefficients", "initial_state_vector", "repla
            "state_memory", "state_to_vector"]
 
 
+EARTH_RATE_RAD_S = 7.292115e-5
+"""The Earth's rotation rate against inertial space (rad/s), WGS 84."""
+EARTH_RADIUS_M = 6_371_000.0
+"""The Earth's mean radius (m), for the transport rate: the meridian and prime-vertical radii differ from it by
+under 0.7 %, which changes an acceleration of a few hundredths of m/s^2 by a few ten-thousandths."""
+
+
+def earth_terms(latitude_deg: float | None, time_reversed: bool = False) -> dict[str, float]:
+    """The kernel's Earth coefficients (theory sec. 9, eq. 15): the Earth's rate in NED (its north and down components),
+    ``tan(latitude)`` and ``1 / R`` for the transport rate; all zero for a flat, non-rotating Earth
+    (``latitude_deg`` None). ``time_reversed`` (the offline estimate's backward pass, whose gyro and velocity are
+    negated) negates the Earth's rate, so that its Coriolis acceleration and gyro term keep their physical sign;
+    the transport rate, linear in the velocity, needs nothing."""
+    if latitude_deg is None:
+        return {"earth_rate_n_rad_s": 0.0, "earth_rate_d_rad_s": 0.0, "tan_latitude": 0.0, "inv_earth_radius_m": 0.0}
+    lat = math.radians(latitude_deg)
+    w = -EARTH_RATE_RAD_S if time_reversed else EARTH_RATE_RAD_S
+    return {"earth_rate_n_rad_s": w * math.cos(lat), "earth_rate_d_rad_s": -w * math.sin(lat),
+            "tan_latitude": math.tan(lat), "inv_earth_radius_m": 1.0 / EARTH_RADIUS_M}
+
+
 def coefficients(params: FilterParams) -> K.Coefficients:
     """The kernel's coefficients, derived once from the parameters (VQF's *Coefficients*): the fields of
     :class:`~estimator.kernel.Coefficients` taken from ``params`` by name, ``tau_s`` and ``tau_min_s``
@@ -31,7 +52,7 @@ def coefficients(params: FilterParams) -> K.Coefficients:
                "gnss_max_latency_s": params.resolved_gnss_max_latency_s,
                "accel_bias_sigma_m_s2": params.resolved_accel_bias_sigma_m_s2,
                "gyro_scale_sigma": params.resolved_gyro_scale_sigma,
-               "gyro_bias_sigma_rad_s": params.resolved_gyro_bias_sigma_rad_s}
+               "gyro_bias_sigma_rad_s": params.resolved_gyro_bias_sigma_rad_s, **earth_terms(params.latitude_deg)}
     values = {}
     for name in K.Coefficients._fields:
         value = derived[name] if name in derived else getattr(params, name)

@@ -290,6 +290,10 @@ class Coefficients(NamedTuple):
     observer_gyro_noise_rad_sqrt_s: float
     observer_accel_noise_m_s_sqrt_s: float
     imu_delay_s: float
+    earth_rate_n_rad_s: float
+    earth_rate_d_rad_s: float
+    tan_latitude: float
+    inv_earth_radius_m: float
 
 
 def _clip(x: float, lo: float, hi: float) -> float:

@@ -281,6 +281,17 @@ class FilterParams:
     IMU's, measured on the TUNE trials. At most 0.1 s (longer is a clock offset: correct the timestamps).
     Default 0: nothing declared."""
 
+    latitude_deg: float | None = None
+    """Velocity observer: the flight's geodetic latitude (deg, north positive), for the Earth's rotation and the
+    transport rate (theory sec. 9, eq. 15). A GNSS velocity is over the rotating Earth, so it changes by the
+    Coriolis and transport accelerations ``-(2 Omega + omega_en) x v`` besides the specific force and gravity,
+    and a gyro measures the rate against inertial space, ``Omega + omega_en`` more than the rate against the
+    local NED frame. At 200 m/s and 47 deg that acceleration is 0.03 m/s^2 across the velocity, which an
+    observer that leaves it out reads as 0.17 deg of tilt (or accelerometer bias); at 20 m/s, a tenth of it.
+    None: a flat, non-rotating Earth (what VQF and Fusion assume, and the default). Where it comes from: the
+    GNSS position (a flight covers a fraction of a degree), -89 to 89. Not for a simulator that flies
+    over a non-rotating Earth."""
+
     gyro_bias_walk_rad_s_sqrt_s: float = 3e-5
     """Velocity observer: random walk of the gyro bias (rad/s/sqrt(s)). Default 3e-5: a bias instability of
     5 deg/h (2.4e-5 rad/s) wandering over 1 s to a minute, the MEMS data sheets' range."""
@@ -344,6 +355,9 @@ class FilterParams:
                                                         and self.gnss_max_latency_s > 0.0):
             raise ValueError(f"gnss_max_latency_s must be a finite delay > 0 in seconds (or None: from the source), "
                              f"got {self.gnss_max_latency_s!r}")
+        if self.latitude_deg is not None and not (_finite(self.latitude_deg) and abs(self.latitude_deg) <= 89.0):
+            raise ValueError(f"latitude_deg must be the flight's latitude in degrees, -89 to 89 (or None: a flat, "
+                             f"non-rotating Earth), got {self.latitude_deg!r}")
         if not (_finite(self.imu_delay_s) and 0.0 <= self.imu_delay_s <= MAX_IMU_DELAY_S):
             raise ValueError(f"imu_delay_s must be the IMU's output delay in seconds, 0 to {MAX_IMU_DELAY_S} (a "
                              f"longer one is a clock offset: correct the timestamps), got {self.imu_delay_s!r}")

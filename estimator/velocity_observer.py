@@ -224,6 +224,8 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
     wx = ux / (1.0 + s[b + O_SG])
     wy = uy / (1.0 + s[b + O_SG + 1])
     wz = uz / (1.0 + s[b + O_SG + 2])
+    if c.inv_earth_radius_m > 0.0:  # the gyro measures against inertial space; the attitude is against NED
+        wx, wy, wz = _less_navigation_rate(s, b, c, wx, wy, wz)
     ax -= s[b + O_BA]
     ay -= s[b + O_BA + 1]
     az -= s[b + O_BA + 2]
@@ -243,6 +245,11 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
     fn += k * (pn - fn)
     fe += k * (pe - fe)
     fd += k * (pd - fd)
+    if c.inv_earth_radius_m > 0.0:  # a velocity over the rotating Earth: Coriolis and transport accelerations
+        cn, ce, cd = _coriolis_m_s2(s, b, c)
+        fn += cn
+        fe += ce
+        fd += cd
     dvn = fn * dt
     dve = fe * dt
     dvd = (fd + c.gravity_m_s2) * dt
@@ -271,6 +278,36 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
         _propagate_covariance(s, b, c)
     if t - s[b + O_RB_T] >= _rb_spacing(c):
         _rb_push(s, b, t)
+
+
+def _navigation_rate_ned(s, b: int, c):
+    """The NED frame's rate against inertial space, ``Omega + omega_en`` (rad/s, NED; theory eq. 15): the Earth's rate
+    plus the transport rate of a velocity over a sphere of radius ``R``, ``(v_e / R, -v_n / R, -v_e tan(lat) / R)``."""
+    vn = s[b + O_VN]
+    ve = s[b + O_VN + 1]
+    k = c.inv_earth_radius_m
+    return (c.earth_rate_n_rad_s + ve * k, -vn * k, c.earth_rate_d_rad_s - ve * c.tan_latitude * k)
+
+
+def _less_navigation_rate(s, b: int, c, wx: float, wy: float, wz: float):
+    """The body rate against NED: the inertial rate less the navigation rate in body axes."""
+    rn, re, rd = _navigation_rate_ned(s, b, c)
+    r = _rotation(s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2], s[b + O_QW + 3])
+    return (wx - (r[0] * rn + r[3] * re + r[6] * rd), wy - (r[1] * rn + r[4] * re + r[7] * rd),
+            wz - (r[2] * rn + r[5] * re + r[8] * rd))
+
+
+def _coriolis_m_s2(s, b: int, c):
+    """``-(2 Omega + omega_en) x v`` (m/s^2, NED; theory eq. 15): what a velocity over the rotating Earth changes by
+    besides the specific force and gravity (0.03 m/s^2 at 200 m/s and 47 deg)."""
+    rn, re, rd = _navigation_rate_ned(s, b, c)
+    wn = rn + c.earth_rate_n_rad_s
+    we = re
+    wd = rd + c.earth_rate_d_rad_s
+    vn = s[b + O_VN]
+    ve = s[b + O_VN + 1]
+    vd = s[b + O_VN + 2]
+    return -(we * vd - wd * ve), -(wd * vn - wn * vd), -(wn * ve - we * vn)
 
 
 def _step_error(s, b: int, dt: float, wx: float, wy: float, wz: float, ax: float, ay: float, az: float) -> None:

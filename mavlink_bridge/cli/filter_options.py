@@ -20,8 +20,8 @@ ALIASES: dict[str, str] = {
 
 
 # The unit suffixes of the field names (the project's naming rule), longest first, as they read in a metavar.
-_UNITS = (("_hz", "HZ"), ("_rad_sqrt_s", "RAD/SQRT(S)"), ("_m_s_sqrt_s", "M/S/SQRT(S)"), ("_rad_s", "RAD/S"),
-          ("_m_s2", "M/S^2"), ("_m_s", "M/S"), ("_rad", "RAD"), ("_s", "S"))
+_UNITS = (("_hz", "HZ"), ("_deg", "DEG"), ("_rad_sqrt_s", "RAD/SQRT(S)"), ("_m_s_sqrt_s", "M/S/SQRT(S)"),
+          ("_rad_s", "RAD/S"), ("_m_s2", "M/S^2"), ("_m_s", "M/S"), ("_rad", "RAD"), ("_s", "S"))
 
 
 def _unit_metavar(name: str) -> str:

@@ -14,6 +14,7 @@ unavailable with the reason, never raised.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -75,6 +76,13 @@ def fusion_quaternions(t_s, gyro_rad_s, accel_m_s2, **_) -> np.ndarray:
         update(gyro_dps[i], accel_g[i])
         q[i] = get_q()
     return q_up_to_ned(q)
+
+
+def with_latitude(params: FilterParams | None, latitude_deg: float) -> FilterParams:
+    """gyrovert's parameters with the flight's latitude, unless they give one: an estimator aided by GNSS knows
+    where it is, and the bench flies over JSBSim's rotating Earth (it matters only to the velocity observer)."""
+    params = params if params is not None else FilterParams()
+    return params if params.latitude_deg is not None else replace(params, latitude_deg=latitude_deg)
 
 
 def gyrovert_estimate(t_s, gyro_rad_s, accel_m_s2, *, params: FilterParams | None = None, airspeed_m_s=None,

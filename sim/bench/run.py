@@ -74,6 +74,7 @@ def run_bench(scenario: str, *, aircraft: str | None = None, imu_preset: str = "
     aiding = simulate_aiding(imu.t_s, flight.airspeed_m_s[kept], flight.vel_ned_m_s[kept],
                              aiding_model or AidingModel(), seed + 1)
     q_true = flight.q[kept]
+    params = references.with_latitude(params, flight.latitude_deg)
     res = BenchResult(flight=flight, imu_preset=imu_preset, seed=seed, imu=imu, aiding=aiding, q_true=q_true,
                       estimate=None, bias_floor_deg=bias_floor_deg(imu.accel_bias_m_s2))  # type: ignore[arg-type]
     t, gyro, accel = imu.t_s, imu.gyro_rad_s, imu.accel_m_s2

@@ -197,6 +197,7 @@ def run_one(spec: RunSpec, sensor_overrides: dict | None = None, params: FilterP
                 "load_factor_min": n_lo, "load_factor_max": n_hi, "manoeuvre_window_s": list(window),
                 "accel_bias_floor_deg": bias_floor_deg(imu.accel_bias_m_s2)})
     out["estimator_errors"] = {}
+    params = references.with_latitude(params, flight.latitude_deg)
     for name in ESTIMATORS:
         try:
             q = _estimate(name, imu.t_s, imu.gyro_rad_s, imu.accel_m_s2, streams, params)

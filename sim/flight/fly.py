@@ -10,7 +10,7 @@ import numpy as np
 
 from gyrovert.estimator import quaternion
 from gyrovert.sim.flight.autopilot import Autopilot
-from gyrovert.sim.flight.jsbsim_adapter import FlightState, JsbsimAircraft
+from gyrovert.sim.flight.jsbsim_adapter import LATITUDE_DEG, FlightState, JsbsimAircraft
 from gyrovert.sim.flight.scenarios import PhaseContext, Scenario
 
 __all__ = ["Flight", "fly"]
@@ -37,6 +37,8 @@ class Flight:
     altitude_m: np.ndarray
     phases: list[tuple[str, float, float, bool]]
     """(name, t_start, t_end, is_manoeuvre) per phase."""
+    latitude_deg: float = LATITUDE_DEG
+    """Where it was flown (JSBSim's initial latitude): what an estimator given the GNSS position would know."""
 
     @property
     def manoeuvre_window_s(self) -> tuple[float, float]:
@@ -101,25 +103,34 @@ def fly(scenario: Scenario, aircraft: str | None = None, duration_s: float | Non
     return Flight(
         scenario=scenario.name, aircraft=aircraft, rate_hz=rate_hz, t_s=rec[:, 0].copy(),
         q=q, euler_rad=euler.copy(),
-        gyro_rad_s=interval_rates(rec[:, 0], q, rec[:, 4:7]), specific_force_m_s2=rec[:, 7:10].copy(),
+        gyro_rad_s=interval_rates(rec[:, 0], q, rec[:, 4:7], rec[:, 10:13]), specific_force_m_s2=rec[:, 7:10].copy(),
         vel_ned_m_s=rec[:, 10:13].copy(),
         airspeed_m_s=rec[:, 13].copy(), altitude_m=rec[:, 14].copy(), phases=phases)
 
 
-def interval_rates(t_s: np.ndarray, q: np.ndarray, rates_rad_s: np.ndarray) -> np.ndarray:
-    """The IMU's truth rate for each sample: the mean body rate over ``(t[k-1], t[k]]`` that turns the recorded
-    truth attitude ``q[k-1]`` into ``q[k]`` (``metrics.reference_rates_rad_s``), as an integrating gyro measures
-    it and as the estimator integrates a sample; the first sample keeps JSBSim's rate. Why: JSBSim's body rates
-    read after a step lead the attitude it reports for that step by one step (``metrics.gyro_delay_s`` on the
-    truth: -1.00 samples on every scenario, at 100 and 400 Hz), so that the perfect gyro integrated from the true
-    start left the truth by up to 1.2 deg in the f16's roll reversal at 100 Hz (0.13 with the interval's rate):
-    error every filter paid that no IMU makes."""
+def interval_rates(t_s: np.ndarray, q: np.ndarray, rates_rad_s: np.ndarray, vel_ned_m_s: np.ndarray,
+                   latitude_deg: float = LATITUDE_DEG) -> np.ndarray:
+    """The IMU's truth rate for each sample, against inertial space as a gyro measures it: the mean body rate over
+    ``(t[k-1], t[k]]`` that turns the recorded truth attitude ``q[k-1]`` into ``q[k]`` (against the local NED
+    frame, ``metrics.reference_rates_rad_s``), plus the NED frame's own rate in body axes, the Earth's and the
+    transport rate of the velocity at ``latitude_deg`` (theory sec. 9, eq. 15); the first sample keeps JSBSim's rate.
+    Why the interval: JSBSim's body rates read after a step lead the attitude it reports for that step by one
+    step (``metrics.gyro_delay_s`` on the truth: -1.00 samples on every scenario, at 100 and 400 Hz), so that
+    the perfect gyro integrated from the true start left the truth by up to 1.2 deg in the f16's roll reversal
+    at 100 Hz (0.13 with the interval's rate): error every filter paid that no IMU makes. Why the Earth's
+    rate: JSBSim flies over a rotating Earth (its NED velocity changes by the Coriolis acceleration, measured),
+    so its gyro must see the rotation too (15 deg/h and, at 200 m/s, 6 deg/h more)."""
     from gyrovert.estimator import metrics
+    from gyrovert.estimator.complementary import EARTH_RADIUS_M, EARTH_RATE_RAD_S
 
     out = np.array(rates_rad_s, dtype=float, copy=True)
     if len(t_s) > 1:
         out[1:] = metrics.reference_rates_rad_s(np.asarray(t_s, float), q)
-    return out
+    lat = math.radians(latitude_deg)
+    v = np.asarray(vel_ned_m_s, dtype=float)
+    nav = np.column_stack([EARTH_RATE_RAD_S * math.cos(lat) + v[:, 1] / EARTH_RADIUS_M, -v[:, 0] / EARTH_RADIUS_M,
+                           -EARTH_RATE_RAD_S * math.sin(lat) - v[:, 1] * math.tan(lat) / EARTH_RADIUS_M])
+    return out + quaternion.rotate_array(quaternion.conjugate_array(q), nav)
 
 
 def _row(t: float, s: FlightState) -> list[float]:

@@ -22,10 +22,13 @@ from dataclasses import dataclass
 
 from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
 
-__all__ = ["FT_TO_M", "KT_TO_M_S", "FlightState", "JsbsimAircraft", "TrimError", "jsbsim_version"]
+__all__ = ["FT_TO_M", "KT_TO_M_S", "LATITUDE_DEG", "FlightState", "JsbsimAircraft", "TrimError", "jsbsim_version"]
 
 FT_TO_M = 0.3048
 KT_TO_M_S = 1852.0 / 3600.0
+LATITUDE_DEG = 47.0
+"""Where the bench flies (geodetic, deg; longitude 8): a mid-latitude site, where the Coriolis acceleration
+across a velocity is 0.73 of its polar value."""
 
 # Properties read every step, in the order FlightState is built from them.
 _READ = (
@@ -101,7 +104,7 @@ class JsbsimAircraft:
 
     # ---- initial condition -------------------------------------------------------------
     def initialise(self, *, altitude_m: float, airspeed_m_s: float, heading_deg: float = 0.0,
-                   lat_deg: float = 47.0, lon_deg: float = 8.0, on_ground: bool = False,
+                   lat_deg: float = LATITUDE_DEG, lon_deg: float = 8.0, on_ground: bool = False,
                    trim: bool = True) -> FlightState:
         """Set the initial condition (calibrated airspeed), start the engines and trim.
 

@@ -139,7 +139,7 @@ def fly_manoeuvre(airframe: Airframe, manoeuvre: str, duration_s: float, rate_hz
     return Flight(
         scenario=manoeuvre, aircraft=airframe.name, rate_hz=rate_hz, t_s=rec[:, 0].copy(),
         q=q, euler_rad=euler.copy(),
-        gyro_rad_s=interval_rates(rec[:, 0], q, rec[:, 4:7]), specific_force_m_s2=rec[:, 7:10].copy(),
+        gyro_rad_s=interval_rates(rec[:, 0], q, rec[:, 4:7], rec[:, 10:13]), specific_force_m_s2=rec[:, 7:10].copy(),
         vel_ned_m_s=rec[:, 10:13].copy(),
         airspeed_m_s=rec[:, 13].copy(), altitude_m=rec[:, 14].copy(), phases=phases)
 

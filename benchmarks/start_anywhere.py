@@ -22,7 +22,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from gyrovert.estimator import FilterParams, estimate, metrics
-from gyrovert.sim.bench import suite
+from gyrovert.sim.bench import references, suite
 
 SETTLE_S = 10.0
 LIMIT_DEG = 1.5
@@ -34,7 +34,7 @@ def starts_of_run(spec: suite.RunSpec, every_s: float) -> dict:
     imu = streams.imu
     t = imu.t_s
     q_true = flight.q[imu.kept]
-    params = FilterParams()
+    params = references.with_latitude(FilterParams(), flight.latitude_deg)  # as the suite runs gyrovert
     starts = np.arange(0.0, t[-1] - t[0] - SETTLE_S - 1.0, every_s)
     worst = []
     for k in starts:

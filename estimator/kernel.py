@@ -75,6 +75,7 @@ from .velocity_observer import (
     O_START_TILT_SIGMA_RAD,
     OBS_SIZE,
     gap_share,
+    navigation_rate_body,
     obs_active,
     obs_fix,
     obs_propagate,
@@ -1526,9 +1527,10 @@ def record(s, c, i: int, q_out, rates_out, bias_out, diag_out) -> None:
     q_out[i, 1] = qx
     q_out[i, 2] = qy
     q_out[i, 3] = qz
-    rates_out[i, 0] = s[S_WX]
-    rates_out[i, 1] = s[S_WY]
-    rates_out[i, 2] = s[S_WZ]
+    wx, wy, wz = output_rates(s, c)
+    rates_out[i, 0] = wx
+    rates_out[i, 1] = wy
+    rates_out[i, 2] = wz
     bias_out[i, 0] = s[S_BX]
     bias_out[i, 1] = s[S_BY]
     bias_out[i, 2] = s[S_BZ]
@@ -1546,6 +1548,17 @@ def run_batch(s, c, t, gyro, accel, airspeed, vel, q_out, rates_out, bias_out, d
         record(s, c, i, q_out, rates_out, bias_out, diag_out)
 
 
+def output_rates(s, c):
+    """The body rates a step returns (bias-corrected): what the returned attitude turns with. Over the rotating
+    Earth (a latitude given, the observer running) that is the rate against NED, the gyro's less the NED frame's
+    own (theory eq. 15), so that the heading stage and the output's prediction integrate what the attitude did."""
+    wx, wy, wz = s[S_WX], s[S_WY], s[S_WZ]
+    if c.inv_earth_radius_m > 0.0 and obs_active(s, S_OBS):
+        nx, ny, nz = navigation_rate_body(s, S_OBS, c)
+        return wx - nx, wy - ny, wz - nz
+    return wx, wy, wz
+
+
 def output_quat(s, c):
     """The attitude a step returns: the state's, predicted forward over the IMU's declared output delay with
     the step's bias-corrected rate, ``q exp(omega d / 2)`` (theory sec. 7), so that it is the attitude at the
@@ -1555,7 +1568,8 @@ def output_quat(s, c):
     d = c.imu_delay_s
     if d <= 0.0:
         return qw, qx, qy, qz
-    dw, dx, dy, dz = rotation_vector_to_quat(s[S_WX] * d, s[S_WY] * d, s[S_WZ] * d)
+    wx, wy, wz = output_rates(s, c)
+    dw, dx, dy, dz = rotation_vector_to_quat(wx * d, wy * d, wz * d)
     pw, px, py, pz = multiply(qw, qx, qy, qz, dw, dx, dy, dz)
     return renormalize(pw, px, py, pz)
 
@@ -1564,8 +1578,9 @@ def attitude_tuple(s, c, t: float, sigma: float):
     """What an :class:`~estimator.Attitude` holds after a step, in the layout of ``gyrovert.estimator.types`` (R_*)."""
     qw, qx, qy, qz = output_quat(s, c)
     roll, pitch, yaw = to_euler(qw, qx, qy, qz)
+    wx, wy, wz = output_rates(s, c)
     return (t if math.isfinite(t) else s[S_T], qw, qx, qy, qz, roll, pitch, yaw,
-            s[S_WX], s[S_WY], s[S_WZ], int(s[S_STATUS]), s[S_WEIGHT], s[S_TILT_ERR], s[S_BX], s[S_BY], s[S_BZ],
+            wx, wy, wz, int(s[S_STATUS]), s[S_WEIGHT], s[S_TILT_ERR], s[S_BX], s[S_BY], s[S_BZ],
             sigma, int(s[S_N_USED]), int(s[S_N_SKIPPED]), int(s[S_N_RESETS]), s[S_TAU])
 
 

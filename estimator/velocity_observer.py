@@ -289,12 +289,18 @@ def _navigation_rate_ned(s, b: int, c):
     return (c.earth_rate_n_rad_s + ve * k, -vn * k, c.earth_rate_d_rad_s - ve * c.tan_latitude * k)
 
 
-def _less_navigation_rate(s, b: int, c, wx: float, wy: float, wz: float):
-    """The body rate against NED: the inertial rate less the navigation rate in body axes."""
+def navigation_rate_body(s, b: int, c):
+    """The NED frame's rate against inertial space in body axes (rad/s): what a gyro measures beyond the body's
+    rate against NED (0 for a flat Earth)."""
     rn, re, rd = _navigation_rate_ned(s, b, c)
     r = _rotation(s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2], s[b + O_QW + 3])
-    return (wx - (r[0] * rn + r[3] * re + r[6] * rd), wy - (r[1] * rn + r[4] * re + r[7] * rd),
-            wz - (r[2] * rn + r[5] * re + r[8] * rd))
+    return (r[0] * rn + r[3] * re + r[6] * rd, r[1] * rn + r[4] * re + r[7] * rd, r[2] * rn + r[5] * re + r[8] * rd)
+
+
+def _less_navigation_rate(s, b: int, c, wx: float, wy: float, wz: float):
+    """The body rate against NED: the inertial rate less the navigation rate in body axes."""
+    nx, ny, nz = navigation_rate_body(s, b, c)
+    return wx - nx, wy - ny, wz - nz
 
 
 def _coriolis_m_s2(s, b: int, c):

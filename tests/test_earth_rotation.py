@@ -76,3 +76,15 @@ def test_the_backward_pass_negates_the_earths_rate_only():
 def test_a_latitude_off_the_earth_is_refused(bad):
     with pytest.raises(ValueError, match="latitude_deg must be"):
         FilterParams(latitude_deg=bad)
+
+
+def test_the_output_rates_are_what_the_attitude_turns_with(f16_accel):
+    # over the rotating Earth the attitude turns with the body's rate against NED: the rates returned (which the
+    # heading stage and the output's prediction integrate) are that, not the gyro's (15 deg/h and more apart)
+    flight, vel = f16_accel
+    est = estimate(flight.t_s, flight.gyro_rad_s, flight.specific_force_m_s2,
+                   FilterParams(latitude_deg=flight.latitude_deg), vel_ned_m_s=vel)
+    implied = metrics.reference_rates_rad_s(est.t_s, est.q)
+    late = est.t_s[1:] > 10.0
+    gap_deg_h = np.degrees(np.median(implied[late] - est.rates_rad_s[1:][late], axis=0)) * 3600.0
+    assert np.all(np.abs(gap_deg_h) < 2.0), gap_deg_h

@@ -138,3 +138,21 @@ def test_vibration_is_a_sinusoid_at_its_frequency():
     freq = np.fft.rfftfreq(len(z), 1 / 1000.0)
     assert freq[np.argmax(spectrum)] == pytest.approx(80.0, abs=0.5)
     assert z.std() == pytest.approx(0.5 * G0 / math.sqrt(2), rel=0.02)
+
+
+def test_accelerometer_floor_adds_the_misalignment_to_the_bias():
+    from gyrovert.sim.bench.scoring import accel_floor_deg
+
+    b = np.array([tuning.accel_from_mg(30.0), 0.0, 0.0])
+    assert accel_floor_deg(b) == pytest.approx(bias_floor_deg(b), abs=1e-9)  # no matrix: the bias alone
+    tilt = np.eye(3)
+    tilt[0, 2] = 0.01  # body z leaks 1 % into x: the accelerometer's frame pitched by 0.57 deg
+    assert accel_floor_deg(np.zeros(3), tilt) == pytest.approx(math.degrees(0.01), abs=1e-3)
+
+
+def test_the_drawn_accelerometer_matrix_is_recorded():
+    t = np.arange(0.0, 1.0, 0.01)
+    rec = simulate_imu(t, np.zeros((len(t), 3)), np.tile([0.0, 0.0, -9.81], (len(t), 1)), preset("bmi088"), 3)
+    level = np.median(rec.accel_m_s2, axis=0)
+    expected = rec.accel_matrix @ np.array([0.0, 0.0, -9.81]) + rec.accel_bias_m_s2
+    np.testing.assert_allclose(level, expected, atol=0.02)  # noise and quantisation aside

@@ -10,7 +10,7 @@ import numpy as np
 from gyrovert.estimator import metrics, quaternion
 from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
 
-__all__ = ["WARMUP_S", "RECOVERY_THRESHOLD_DEG", "score", "bias_floor_deg"]
+__all__ = ["WARMUP_S", "RECOVERY_THRESHOLD_DEG", "score", "bias_floor_deg", "accel_floor_deg"]
 
 WARMUP_S = 5.0
 """The first seconds are not scored: every estimator initialises there (Fusion ramps its gain over 3 s)."""
@@ -22,6 +22,16 @@ def bias_floor_deg(accel_bias_m_s2: np.ndarray, gravity_m_s2: float = STANDARD_G
     accelerometer bias nobody estimates costs every estimator in level flight."""
     b = np.asarray(accel_bias_m_s2, dtype=float)
     return math.degrees(math.atan2(math.hypot(b[0], b[1]), gravity_m_s2))
+
+
+def accel_floor_deg(accel_bias_m_s2: np.ndarray, accel_matrix: np.ndarray | None = None,
+                    gravity_m_s2: float = STANDARD_GRAVITY_M_S2) -> float:
+    """The tilt of the accelerometer's reading of level flight, ``accel_matrix (0, 0, -g) + b``, against the true
+    vertical: the floor that its bias and its misalignment (the matrix's column for body z, a tilt of its frame
+    against the body's) put under every estimator in level flight, where no velocity tells them from a tilt."""
+    m = np.eye(3) if accel_matrix is None else np.asarray(accel_matrix, dtype=float)
+    f = m @ np.array([0.0, 0.0, -gravity_m_s2]) + np.asarray(accel_bias_m_s2, dtype=float)
+    return math.degrees(math.atan2(math.hypot(f[0], f[1]), -f[2]))
 
 
 def _stats(err_deg: np.ndarray, mask: np.ndarray) -> tuple[float, float]:

@@ -34,7 +34,7 @@ import numpy as np
 
 from gyrovert.estimator import FilterParams
 from gyrovert.sim.bench import references
-from gyrovert.sim.bench.scoring import bias_floor_deg, score
+from gyrovert.sim.bench.scoring import accel_floor_deg, bias_floor_deg, score
 from gyrovert.sim.flight.airframes import AIRFRAMES, Airframe
 from gyrovert.sim.flight.suite_flight import fly_manoeuvre, load_factor_range
 from gyrovert.sim.sensors.imu_model import preset
@@ -195,7 +195,8 @@ def run_one(spec: RunSpec, sensor_overrides: dict | None = None, params: FilterP
     out.update({"samples": int(len(imu.t_s)), "samples_missing": int((~imu.kept).sum()),
                 "gnss_fixes": streams.gnss_fixes, "airspeed_readings": streams.airspeed_readings,
                 "load_factor_min": n_lo, "load_factor_max": n_hi, "manoeuvre_window_s": list(window),
-                "accel_bias_floor_deg": bias_floor_deg(imu.accel_bias_m_s2)})
+                "accel_bias_floor_deg": bias_floor_deg(imu.accel_bias_m_s2),
+                "accel_floor_deg": accel_floor_deg(imu.accel_bias_m_s2, imu.accel_matrix)})
     out["estimator_errors"] = {}
     params = references.with_latitude(params, flight.latitude_deg)
     for name in ESTIMATORS:

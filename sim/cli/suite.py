@@ -57,8 +57,9 @@ def format_table(results: list[dict], regressions: dict[str, list[str]] | None =
 
     head = (f"{'run':<22}{'half':<6}{'IMU':<10}{'GNSS':>9}{'n [g]':>10}{'floor':>6}"
             + "".join(f"{LABELS[e]:>12}" for e in ESTIMATORS) + f"{'target':>8}{'wall':>6}")
-    lines = ["tilt error RMSE/max [deg] against JSBSim's truth, after a 5-s warm-up; floor: atan(b_a/g) of the "
-             f"drawn accelerometer bias; target: aided RMSE < {TARGET_RMSE_DEG} and max < {TARGET_MAX_DEG}", head,
+    lines = ["tilt error RMSE/max [deg] against JSBSim's truth, after a 5-s warm-up; floor: the tilt of the "
+             "accelerometer's level reading with its drawn bias and misalignment (no estimator removes it in level "
+             f"flight); target: aided RMSE < {TARGET_RMSE_DEG} and max < {TARGET_MAX_DEG}", head,
              "-" * len(head)]
     for r in results:
         if r.get("error"):
@@ -70,8 +71,9 @@ def format_table(results: list[dict], regressions: dict[str, list[str]] | None =
         mark = "n/a" if met is None else ("ok" if met else "miss")
         if regressions and regressions.get(r["id"]):
             mark += " REG"
+        floor = r.get("accel_floor_deg", r["accel_bias_floor_deg"])  # a baseline from before the key: the bias's
         lines.append(f"{r['id']:<22}{r['split']:<6}{r['imu']:<10}{gnss:>9}"
-                     f"{r['load_factor_min']:>5.1f}..{r['load_factor_max']:<3.1f}{r['accel_bias_floor_deg']:>6.2f}"
+                     f"{r['load_factor_min']:>5.1f}..{r['load_factor_max']:<3.1f}{floor:>6.2f}"
                      + "".join(f"{_cell(r['scores'].get(e)):>12}" for e in ESTIMATORS)
                      + f"{mark:>8}{r['wall_s']:>6.1f}")
     summary = summarise(results)

@@ -199,6 +199,8 @@ class ImuRecord:
     accel_bias_m_s2: np.ndarray
     """(3,) constant accelerometer bias drawn for this run."""
     saturated_samples: int
+    accel_matrix: np.ndarray | None = None
+    """(3, 3) scale-factor and misalignment matrix drawn for the accelerometer: it reads ``accel_matrix f + bias``."""
 
 
 def _gauss_markov(rng: np.random.Generator, n: int, dt: float, sigma: float, tau: float) -> np.ndarray:
@@ -271,4 +273,4 @@ def simulate_imu(t_true_s: np.ndarray, gyro_true_rad_s: np.ndarray, specific_for
     kept = rng.random(n) >= model.drop_probability
     kept[0] = True
     return ImuRecord(t_s=(t + jitter)[kept], gyro_rad_s=gyro[kept], accel_m_s2=accel[kept], kept=kept,
-                     gyro_bias_rad_s=bg, accel_bias_m_s2=ba, saturated_samples=int(sat.sum()))
+                     gyro_bias_rad_s=bg, accel_bias_m_s2=ba, saturated_samples=int(sat.sum()), accel_matrix=ta)

@@ -125,3 +125,16 @@ def test_replay_against_a_reference_measures_the_imu_delay():
     assert declared["imu_delay_s"] == 0.00240625 and plain["imu_delay_s"] == 0.0
     rmse = [s["score"]["gyrovert"]["inclination_rmse_deg"] for s in (plain, declared)]
     assert rmse[1] < 0.75 * rmse[0]
+
+
+def test_replay_records_the_latitude_it_was_given_and_refuses_one_off_the_earth():
+    import json
+
+    from tests.support.paths import ROOT
+
+    log = ROOT / "flight_logs/ardupilot/arduplane_1s.BIN"
+    assert json.loads(run("replay", log, "--json").stdout)["latitude_deg"] is None  # a flat Earth unless given
+    assert json.loads(run("replay", log, "--json", "--latitude-deg", "-35.36").stdout)["latitude_deg"] == -35.36
+    p = run("replay", log, "--latitude-deg", "95", check=False)
+    assert p.returncode == 2 and "latitude_deg must be the flight's latitude" in p.stderr
+    assert "Traceback" not in p.stderr

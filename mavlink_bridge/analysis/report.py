@@ -83,6 +83,7 @@ def replay_log(log: LogRead, params=None, offline: bool = False, heading=None, h
         "tau_median_s": float(np.median(est.tau_s)) if len(t) else params.resolved_tau_s,
         "predicted_tilt_sigma_deg": math.degrees(params.predicted_tilt_sigma_rad),
         "imu_delay_s": params.imu_delay_s,
+        "latitude_deg": params.latitude_deg,  # None: a flat, non-rotating Earth
         "filter": "plain" if params.plain else "gated",
         "mode": "offline" if offline else "online",
         "aiding_available": [k for k, v in (("airspeed_m_s", log.imu.airspeed_m_s),

@@ -17,6 +17,11 @@ accelerometer bias), ``dk`` (the gyro's scale-factor errors, per axis; the rate 
   the scale error on the 1 g at rest is a constant offset, which no velocity can tell from tilt, not a noise),
 * ``db' = w_b`` (bias random walk), ``dL' = 0``, ``dba' = w_ba`` (bias random walk), ``dk' = 0``.
 
+Over the rotating Earth (``latitude_deg`` given; theory sec. 9, eq. 15) the propagation takes the NED frame's rate
+``Omega + omega_en`` out of the gyro and adds the Coriolis and transport acceleration ``-(2 Omega + omega_en) x v``
+to the velocity; the error model keeps the form above (the terms the Earth adds to it are below 1e-5 of those
+kept). Without a latitude both are skipped: a flat, non-rotating Earth.
+
 Why the accelerometer bias is a state (theory sec. 6): held at one attitude, a horizontal bias ``b``
 and a tilt error ``b / g`` give the same velocities, so an observer without it leaves ``b / g`` in its tilt
 (0.2-0.5 deg for a calibrated consumer MEMS part). Once the attitude changes (a turn, a roll reversal) the bias

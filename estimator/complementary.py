@@ -41,6 +41,16 @@ def earth_terms(latitude_deg: float | None, time_reversed: bool = False) -> dict
             "tan_latitude": math.tan(lat), "inv_earth_radius_m": 1.0 / EARTH_RADIUS_M}
 
 
+def navigation_rate_ned_array(vel_ned_m_s: np.ndarray, latitude_deg: float) -> np.ndarray:
+    """(N, 3) the NED frame's rate against inertial space (rad/s, NED) for velocities (N, 3) at ``latitude_deg``:
+    the array form of the velocity observer's ``_navigation_rate_ned`` from the same :func:`earth_terms`."""
+    e = earth_terms(latitude_deg)
+    v = np.asarray(vel_ned_m_s, dtype=float)
+    k = e["inv_earth_radius_m"]
+    return np.column_stack([e["earth_rate_n_rad_s"] + v[:, 1] * k, -v[:, 0] * k,
+                            e["earth_rate_d_rad_s"] - v[:, 1] * e["tan_latitude"] * k])
+
+
 def coefficients(params: FilterParams) -> K.Coefficients:
     """The kernel's coefficients, derived once from the parameters (VQF's *Coefficients*): the fields of
     :class:`~estimator.kernel.Coefficients` taken from ``params`` by name, ``tau_s`` and ``tau_min_s``

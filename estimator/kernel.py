@@ -1522,12 +1522,12 @@ def _observer_output(s, status: int) -> int:
 def record(s, c, i: int, q_out, rates_out, bias_out, diag_out) -> None:
     """Row ``i`` of the batch outputs from the state after a step: attitude, body rates, bias and the
     diagnostics (status bits, accel weight, tilt error, tau). One function for both batch paths."""
-    qw, qx, qy, qz = output_quat(s, c)
+    wx, wy, wz = output_rates(s, c)
+    qw, qx, qy, qz = output_quat(s, c, wx, wy, wz)
     q_out[i, 0] = qw
     q_out[i, 1] = qx
     q_out[i, 2] = qy
     q_out[i, 3] = qz
-    wx, wy, wz = output_rates(s, c)
     rates_out[i, 0] = wx
     rates_out[i, 1] = wy
     rates_out[i, 2] = wz
@@ -1559,16 +1559,15 @@ def output_rates(s, c):
     return wx, wy, wz
 
 
-def output_quat(s, c):
+def output_quat(s, c, wx: float, wy: float, wz: float):
     """The attitude a step returns: the state's, predicted forward over the IMU's declared output delay with
-    the step's bias-corrected rate, ``q exp(omega d / 2)`` (theory sec. 7), so that it is the attitude at the
-    time of the motion the sample's time stamp stands for, not ``d`` before it. The state itself is not moved:
-    every later step integrates from the sample's own attitude."""
+    the step's bias-corrected rate ``w`` (:func:`output_rates`), ``q exp(omega d / 2)`` (theory sec. 7), so that
+    it is the attitude at the time of the motion the sample's time stamp stands for, not ``d`` before it. The
+    state itself is not moved: every later step integrates from the sample's own attitude."""
     qw, qx, qy, qz = s[S_QW], s[S_QX], s[S_QY], s[S_QZ]
     d = c.imu_delay_s
     if d <= 0.0:
         return qw, qx, qy, qz
-    wx, wy, wz = output_rates(s, c)
     dw, dx, dy, dz = rotation_vector_to_quat(wx * d, wy * d, wz * d)
     pw, px, py, pz = multiply(qw, qx, qy, qz, dw, dx, dy, dz)
     return renormalize(pw, px, py, pz)
@@ -1576,9 +1575,9 @@ def output_quat(s, c):
 
 def attitude_tuple(s, c, t: float, sigma: float):
     """What an :class:`~estimator.Attitude` holds after a step, in the layout of ``gyrovert.estimator.types`` (R_*)."""
-    qw, qx, qy, qz = output_quat(s, c)
-    roll, pitch, yaw = to_euler(qw, qx, qy, qz)
     wx, wy, wz = output_rates(s, c)
+    qw, qx, qy, qz = output_quat(s, c, wx, wy, wz)
+    roll, pitch, yaw = to_euler(qw, qx, qy, qz)
     return (t if math.isfinite(t) else s[S_T], qw, qx, qy, qz, roll, pitch, yaw,
             wx, wy, wz, int(s[S_STATUS]), s[S_WEIGHT], s[S_TILT_ERR], s[S_BX], s[S_BY], s[S_BZ],
             sigma, int(s[S_N_USED]), int(s[S_N_SKIPPED]), int(s[S_N_RESETS]), s[S_TAU])

@@ -77,16 +77,15 @@ def test_eq14_offline_zero_phase_is_best_at_tau_star():
 
     rate = 100.0
     t, gyro, accel, q = static_record(600.0, rate, accel_vrw=VRW, gyro_arw=ARW, seed=3)
-    errors = {}
-    for factor in (0.25, 1.0, 4.0):
-        tau = factor * TAU_STAR
-        est = estimate_offline(t, gyro, accel, FilterParams(tau_s=tau, plain=True))
-        inner = (t > 10 * TAU_STAR) & (t < t[-1] - 10 * TAU_STAR)
-        errors[factor] = float(np.sqrt(np.mean(metrics.inclination_error_rad(est.q, q)[inner] ** 2)))
-    assert errors[1.0] < errors[0.25] and errors[1.0] < errors[4.0]
-    online = estimate(t, gyro, accel, FilterParams(tau_s=TAU_STAR, plain=True))
     inner = (t > 10 * TAU_STAR) & (t < t[-1] - 10 * TAU_STAR)
-    assert errors[1.0] < 0.9 * float(np.sqrt(np.mean(metrics.inclination_error_rad(online.q, q)[inner] ** 2)))
+
+    def rms(q_est):
+        return float(np.sqrt(np.mean(metrics.inclination_error_rad(q_est, q)[inner] ** 2)))
+
+    errors = {f: rms(estimate_offline(t, gyro, accel, FilterParams(tau_s=f * TAU_STAR, plain=True)).q)
+              for f in (0.25, 1.0, 4.0)}
+    assert errors[1.0] < errors[0.25] and errors[1.0] < errors[4.0]
+    assert errors[1.0] < 0.9 * rms(estimate(t, gyro, accel, FilterParams(tau_s=TAU_STAR, plain=True)).q)
 
 
 

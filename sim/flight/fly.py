@@ -8,7 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gyrovert.estimator import quaternion
+from gyrovert.estimator import metrics, quaternion
+from gyrovert.estimator.complementary import navigation_rate_ned_array
 from gyrovert.sim.flight.autopilot import Autopilot
 from gyrovert.sim.flight.jsbsim_adapter import LATITUDE_DEG, FlightState, JsbsimAircraft
 from gyrovert.sim.flight.scenarios import PhaseContext, Scenario
@@ -97,15 +98,20 @@ def fly(scenario: Scenario, aircraft: str | None = None, duration_s: float | Non
                 progress(k * period, plan.duration_s)
     if progress is not None:
         progress(k * period, plan.duration_s)
-    rec = rec[:k]
+    return flight_from_record(scenario.name, aircraft, rate_hz, rec[:k], phases)
+
+
+def flight_from_record(scenario: str, aircraft: str, rate_hz: float, rec: np.ndarray,
+                       phases: list[tuple[str, float, float, bool]]) -> Flight:
+    """The :class:`Flight` of a record of :func:`_row` rows (one per IMU instant), with the IMU's truth rate from
+    :func:`interval_rates`."""
     euler = rec[:, 1:4]
     q = quaternion.from_euler_array(euler[:, 0], euler[:, 1], euler[:, 2])
     return Flight(
-        scenario=scenario.name, aircraft=aircraft, rate_hz=rate_hz, t_s=rec[:, 0].copy(),
-        q=q, euler_rad=euler.copy(),
+        scenario=scenario, aircraft=aircraft, rate_hz=rate_hz, t_s=rec[:, 0].copy(), q=q, euler_rad=euler.copy(),
         gyro_rad_s=interval_rates(rec[:, 0], q, rec[:, 4:7], rec[:, 10:13]), specific_force_m_s2=rec[:, 7:10].copy(),
-        vel_ned_m_s=rec[:, 10:13].copy(),
-        airspeed_m_s=rec[:, 13].copy(), altitude_m=rec[:, 14].copy(), phases=phases)
+        vel_ned_m_s=rec[:, 10:13].copy(), airspeed_m_s=rec[:, 13].copy(), altitude_m=rec[:, 14].copy(),
+        phases=phases)
 
 
 def interval_rates(t_s: np.ndarray, q: np.ndarray, rates_rad_s: np.ndarray, vel_ned_m_s: np.ndarray,
@@ -120,16 +126,10 @@ def interval_rates(t_s: np.ndarray, q: np.ndarray, rates_rad_s: np.ndarray, vel_
     at 100 Hz (0.13 with the interval's rate): error every filter paid that no IMU makes. Why the Earth's
     rate: JSBSim flies over a rotating Earth (its NED velocity changes by the Coriolis acceleration, measured),
     so its gyro must see the rotation too (15 deg/h and, at 200 m/s, 6 deg/h more)."""
-    from gyrovert.estimator import metrics
-    from gyrovert.estimator.complementary import EARTH_RADIUS_M, EARTH_RATE_RAD_S
-
     out = np.array(rates_rad_s, dtype=float, copy=True)
     if len(t_s) > 1:
         out[1:] = metrics.reference_rates_rad_s(np.asarray(t_s, float), q)
-    lat = math.radians(latitude_deg)
-    v = np.asarray(vel_ned_m_s, dtype=float)
-    nav = np.column_stack([EARTH_RATE_RAD_S * math.cos(lat) + v[:, 1] / EARTH_RADIUS_M, -v[:, 0] / EARTH_RADIUS_M,
-                           -EARTH_RATE_RAD_S * math.sin(lat) - v[:, 1] * math.tan(lat) / EARTH_RADIUS_M])
+    nav = navigation_rate_ned_array(vel_ned_m_s, latitude_deg)
     return out + quaternion.rotate_array(quaternion.conjugate_array(q), nav)
 
 

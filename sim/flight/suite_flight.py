@@ -15,11 +15,10 @@ from collections.abc import Callable, Iterator
 
 import numpy as np
 
-from gyrovert.estimator import quaternion
 from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
 from gyrovert.sim.flight.airframes import Airframe
 from gyrovert.sim.flight.autopilot import Autopilot, Command
-from gyrovert.sim.flight.fly import Flight, _row, interval_rates
+from gyrovert.sim.flight.fly import Flight, _row, flight_from_record
 from gyrovert.sim.flight.jsbsim_adapter import FlightState, JsbsimAircraft
 from gyrovert.sim.flight.manoeuvres import LoopCommand, build_plan
 from gyrovert.sim.flight.multicopter import QuadPilot
@@ -134,14 +133,7 @@ def fly_manoeuvre(airframe: Airframe, manoeuvre: str, duration_s: float, rate_hz
     rec = rec[:k]
     if not np.isfinite(rec).all():
         raise RuntimeError(f"{airframe.name} {manoeuvre}: JSBSim produced a non-finite state")
-    euler = rec[:, 1:4]
-    q = quaternion.from_euler_array(euler[:, 0], euler[:, 1], euler[:, 2])
-    return Flight(
-        scenario=manoeuvre, aircraft=airframe.name, rate_hz=rate_hz, t_s=rec[:, 0].copy(),
-        q=q, euler_rad=euler.copy(),
-        gyro_rad_s=interval_rates(rec[:, 0], q, rec[:, 4:7], rec[:, 10:13]), specific_force_m_s2=rec[:, 7:10].copy(),
-        vel_ned_m_s=rec[:, 10:13].copy(),
-        airspeed_m_s=rec[:, 13].copy(), altitude_m=rec[:, 14].copy(), phases=phases)
+    return flight_from_record(manoeuvre, airframe.name, rate_hz, rec, phases)
 
 
 def load_factor_range(flight: Flight) -> tuple[float, float]:

@@ -129,7 +129,8 @@ COURSE_MIN_SPEED_M_S = 5.0
 first alignment: the velocity's direction is then known to a few degrees (0.3 m/s over 5 m/s), far inside the
 observer's start sigma of 20 deg; ArduPilot's DCM takes the course of a forward-flying vehicle from about the
 same speed. On the ground roll there is no crab; in the air a cross-wind crab beyond 20 deg (a slow aircraft in
-a strong wind) makes the fixes inconsistent, and the observer's recovery rule restarts it."""
+a strong wind) makes the fixes inconsistent, and the observer's recovery rule restarts it. Below it the airspeed
+does not aid the gated filter either (:func:`_compensated_force`)."""
 NORM_MEAN_S = 0.1
 """The gate's norm test averages the specific force (in I) over this long first: many periods of any engine or
 propeller vibration (20 Hz and up), short against the onset of a manoeuvre."""
@@ -1034,8 +1035,11 @@ def _compensated_force(s, c, t: float, dt: float, gx: float, gy: float, gz: floa
                        wz: float, ax: float, ay: float, az: float, accel_ok: bool):
     """2b. Without velocity: the specific force less the airspeed's kinematic acceleration
     ``dV/dt x + omega x (V, 0, 0) = (dV/dt, r V, -q V)``, or, unaided in a steady turn, gravity along the
-    rotation axis. Returns the vector (body frame) and the Status bits saying which."""
-    if s[S_AS_N] > 0.5 and t - s[S_AS_T] <= c.aiding_timeout_s:
+    rotation axis. Returns the vector (body frame) and the Status bits saying which. Below
+    ``COURSE_MIN_SPEED_M_S`` the airspeed compensates nothing: the vehicle is not yet flying where it points, and
+    a pitot's reading there is its noise (15 Pa of dynamic pressure at 5 m/s), whose derivative is several m/s^2
+    (the c172x waiting on the runway: 2.4 deg of tilt error at rest with GNSS, 7.8 without; 0.3 with this rule)."""
+    if s[S_AS_N] > 0.5 and t - s[S_AS_T] <= c.aiding_timeout_s and abs(s[S_AS]) >= COURSE_MIN_SPEED_M_S:
         v = s[S_AS]
         return ax - s[S_AS_DOT], ay - wz * v, az + wy * v, ST_AIDED_AIRSPEED
     g = c.gravity_m_s2

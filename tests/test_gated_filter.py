@@ -50,6 +50,24 @@ def test_airspeed_aiding_holds_tilt_through_a_sustained_turn(turn):
     assert plain.max() > 0.8 * bank  # the paper's problem: the plain filter follows the apparent vertical
 
 
+def test_a_pitot_at_a_standstill_does_not_aid():
+    """An aircraft waiting on the runway, its pitot reading 0.4 m/s of noise at 10 Hz: differentiated, that is
+    several m/s^2 of 'acceleration' (tens of degrees in the specific force's direction), so below
+    ``COURSE_MIN_SPEED_M_S`` the airspeed compensates nothing and the tilt stays the accelerometer's. Measured
+    on the JSBSim c172x waiting 5 s before its take-off roll: 2.4 deg of tilt error at rest with GNSS and 7.8
+    without, before the rule; 0.3 after. Here: 0.017 deg after the first second, as without the pitot (2.79
+    before)."""
+    t, gyro, accel, q = static_record(20.0, 200.0, accel_vrw=ICM_VRW, gyro_arw=ICM_ARW, pitch_rad=0.2, seed=5)
+    airspeed = np.full(len(t), np.nan)
+    airspeed[::20] = np.random.default_rng(6).normal(0.0, 0.4, len(t[::20]))
+    err = tilt_deg(estimate(t, gyro, accel, FilterParams(), airspeed_m_s=airspeed), q)
+    still = tilt_deg(estimate(t, gyro, accel, FilterParams()), q)
+    assert err[t > 1.0].max() < 0.2 and err.max() <= still.max() + 0.05
+    noisy = np.where(np.isfinite(airspeed), airspeed + 30.0, np.nan)  # the same noise in flight is used
+    flying = estimate(t, gyro, accel, FilterParams(), airspeed_m_s=noisy)
+    assert ((flying.status & Status.AIDED_AIRSPEED) > 0)[t > 1.0].all()
+
+
 @pytest.mark.parametrize("heading_deg", [0.0, 100.0])
 def test_gps_velocity_aiding_at_5_hz(turn, heading_deg):
     """The filter's yaw starts at 0: the vehicle's real heading (here 0 or 100 degrees) must not matter."""

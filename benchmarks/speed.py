@@ -180,6 +180,12 @@ def madgwick_batch(gyro, accel):
     Madgwick(gyr=gyro, acc=-accel, frequency=RATE_HZ)
 
 
+# The package as users import it. In the repository's root ``import estimator`` also works, but it is another module
+# to numba (its Coefficients are another class), so it compiles a copy of its own: 26 s measured, not a load.
+IMPORT = "from gyrovert import estimator"
+LOAD = "from gyrovert import estimator; estimator.backend()"
+
+
 def startup_seconds(code: str) -> float:
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)
@@ -272,8 +278,8 @@ def main() -> int:
     env = dict(os.environ)
     print("\nStart-up, fresh processes:")
     print(f"  import estimator + load the compiled kernel: "
-          f"{startup_seconds('import estimator; estimator.backend()'):.2f} s")
-    print(f"  import estimator (numba not imported):      {startup_seconds('import estimator'):.2f} s")
+          f"{startup_seconds(LOAD):.2f} s")
+    print(f"  import estimator (numba not imported):      {startup_seconds(IMPORT):.2f} s")
     t0 = time.perf_counter()
     subprocess.run([str(Path(sys.executable).parent / "gyrovert"), "replay", "--help"], check=True,
                    capture_output=True, env=env)

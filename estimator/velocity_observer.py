@@ -102,6 +102,8 @@ O_E = O_A + N_ERR * N_ERR  # scratch: the transition's blocks E_tb, E_vt, E_vb, 
 O_H = O_E + 45  # scratch: H's dtheta block (3 x 3) and its dL column (3)
 O_RB = O_H + 12  # ring buffer: RB_N entries of (t, Cn, Ce, Cd)
 RB_N = 48
+ACC_HALF_WINDOW_S = 0.05
+"""Half the window (s) over which the acceleration at a fix's time of validity is taken from the buffer."""
 OBS_SIZE = O_RB + 4 * RB_N
 NIS_FIXES = 20.0
 """Fixes over which the innovations' consistency is averaged (2-4 s at 5-10 Hz), and the time constant, in fixes,
@@ -366,6 +368,15 @@ def _rb_push(s, b: int, t: float) -> None:
     s[b + O_RB_T] = t
 
 
+def _buffer_reaches(s, b: int, td: float) -> bool:
+    """The ring buffer holds an entry at or before ``td`` (the velocity there is interpolated, not clipped)."""
+    count = int(s[b + O_RB_COUNT])
+    if count <= 0:
+        return False
+    oldest = b + O_RB + 4 * ((int(s[b + O_RB_HEAD]) - count + 1) % RB_N)
+    return s[oldest] <= td
+
+
 def _cumulative_at(s, b: int, t_now: float, td: float):
     """The velocity-increment integral ``C`` at time ``td`` (linear between buffer entries; the current value
     stands for ``t_now``; clipped to the oldest entry held)."""
@@ -481,6 +492,12 @@ def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float) -> bool:
     g = c.gravity_m_s2
     lat = s[b + O_L]
     td = t - lat
+    if not _buffer_reaches(s, b, td - ACC_HALF_WINDOW_S):
+        # the fix measured the velocity before the observer's memory begins (just after a start): its
+        # prediction would be the velocity at the start, not at the fix's time, and in an accelerating start
+        # the difference reads as a shorter latency (a loop's start at 0.19 s of latency: 0.07 +- 0.02 s
+        # within a second, then 1.7-2 deg of tilt for 20 s); it is left out, as a fix not yet comparable
+        return True
     cn, ce, cd = _cumulative_at(s, b, t, td)
     dcn = s[b + O_CN] - cn
     dce = s[b + O_CN + 1] - ce
@@ -537,7 +554,7 @@ def _measurement_rows(s, b: int, c, t: float, td: float, fn: float, fe: float, f
     sk = (0.0, -fd, fe, fd, 0.0, -fn, -fe, fn, 0.0)
     for i in range(9):
         s[h + i] = sk[i]
-    half = 0.05
+    half = ACC_HALF_WINDOW_S
     t_hi = min(td + half, t)
     t_lo = td - half
     an, ae, ad = _cumulative_at(s, b, t, t_hi)

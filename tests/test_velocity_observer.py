@@ -257,3 +257,45 @@ def test_the_autopilots_own_velocity_keeps_the_sensor_error_states_out():
                                 VELOCITY_FROM_AUTOPILOT).resolved_gyro_scale_sigma == 0.004
     with pytest.raises(ValueError, match="gyro_scale_sigma"):
         FilterParams(gyro_scale_sigma=math.nan)
+
+
+def _started_observer(t0_s: float, latency_s: float, accel_n_m_s2: float):
+    """An observer started at ``t0_s`` in level flight north at 50 m/s, accelerating north (the start's fix
+    carried forward by ``latency_s``), and flown 0.5 s on with that acceleration: the IMU samples at 400 Hz."""
+    p = FilterParams()
+    c = coefficients(p)
+    s = initial_state_vector(p)
+    b = K.S_OBS
+    g = p.gravity_m_s2
+    V.obs_start(s, b, c, t0_s, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 50.0, 0.0, 0.0, math.radians(2.0), latency_s,
+                accel_n_m_s2, 0.0, 0.0, 0.001)
+    return p, c, s, b, g
+
+
+def _fly(s, b, c, g: float, t_from: float, t_to: float, accel_n_m_s2: float) -> float:
+    t = t_from
+    while t < t_to - 1e-9:
+        t += 0.0025
+        V.obs_propagate(s, b, c, t, 0.0025, 0.0, 0.0, 0.0, accel_n_m_s2, 0.0, -g)
+    return t
+
+
+def test_a_fix_from_before_the_observers_start_is_left_out():
+    """A fix measures the velocity a latency before it arrives; right after a start the observer's memory of its
+    velocity (the ring buffer) does not reach back that far, so the fix would be compared with the velocity at
+    the start and, accelerating, read as a shorter latency. Such a fix is left out: nothing changes, and it is
+    not counted as rejected. Measured on the suite's f16/loop/1 started at 10 s (0.19 s of latency, 4 g): the
+    latency went to 0.07 +- 0.02 s within a second of the start and the tilt kept 1.7-2 deg for 20 s; with the
+    rule 0.11 +- 0.06 s and 1.0-1.5 deg, and the starts anywhere on target 3903 -> 3918 of 4060."""
+    lat = 0.1
+    p, c, s, b, g = _started_observer(10.0, lat, 5.0)
+    t = _fly(s, b, c, g, 10.0, 10.05, 5.0)  # 50 ms of memory: the fix's time of validity (t - 0.1 s) is before it
+    before = list(s[b + V.O_VN:b + V.O_VN + 3]) + [s[b + V.O_L], s[b + V.O_P + 9 * (V.N_ERR + 1)]]
+    assert V.obs_fix(s, b, c, t, 51.0, 0.0, 0.0)
+    after = list(s[b + V.O_VN:b + V.O_VN + 3]) + [s[b + V.O_L], s[b + V.O_P + 9 * (V.N_ERR + 1)]]
+    assert after == before
+    assert s[b + V.O_N_FIX] == 0.0 and s[b + V.O_N_REJ] == 0.0
+    t = _fly(s, b, c, g, t, 10.3, 5.0)  # now the memory reaches the fix's time: it is used
+    v_then = 50.0 + 5.0 * (t - lat - 10.0) + 5.0 * lat  # the start's velocity was carried forward by the prior
+    assert V.obs_fix(s, b, c, t, v_then, 0.0, 0.0)
+    assert s[b + V.O_N_FIX] == 1.0

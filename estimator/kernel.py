@@ -75,6 +75,7 @@ from .velocity_observer import (
     O_START_TILT_SIGMA_RAD,
     OBS_SIZE,
     gap_share,
+    is_imu_gap,
     navigation_rate_body,
     obs_active,
     obs_fix,
@@ -203,6 +204,8 @@ S_AS_N = _slots("airspeed_n", 1, "count", "airspeed samples seen since initialis
 S_GVN, S_GVE, S_GVD = _slots("vel", 3, "m/s", "last GPS velocity, NED")
 S_GV_T = _slots("vel_t", 1, "s", "its time")
 S_PFX, S_PFY, S_PFZ = _slots("prev_accel", 3, "m/s^2", "the previous sample's specific force, body FRD")
+S_FIX_LATE = _slots("fix_late", 1, "s", "the unmeasured part of the IMU gap before this sample (0: none), "
+                    "in which a fix that comes with it arrived")
 S_GAN, S_GAE, S_GAD = _slots("vel_accel", 3, "m/s^2", "the acceleration between the last two fixes, NED")
 S_GV_N = _slots("vel_n", 1, "count", "velocity samples since initialisation (the interval is valid when >= 1)")
 S_FIX_DT = _slots("vel_dt", 1, "s", "the GNSS fix interval, tracked (0 before two fixes)")
@@ -367,6 +370,8 @@ def step(s, c, t: float, gx: float, gy: float, gz: float, ax: float, ay: float, 
     accel_norm = math.sqrt(ax * ax + ay * ay + az * az)
     accel_ok = accel_norm > c.min_accel_norm_m_s2 and accel_norm > 0.0
     gap = t - s[S_T]
+    # a fix that comes with the first sample after an IMU gap arrived somewhere in the gap's unmeasured part
+    s[S_FIX_LATE] = gap - s[S_PDT] if initialised and is_imu_gap(s[S_PDT], gap) else 0.0
     if initialised and c.max_gap_s < gap <= c.hold_gap_s and accel_ok:
         if obs_active(s, S_OBS):
             # the velocity observer integrates the gap in one step (a constant rate is the best guess; the
@@ -1352,7 +1357,7 @@ def _course_window(s, c, t: float, dt: float, ax: float, ay: float, az: float, v
         s[S_CWY] += jy * dt
         s[S_CWZ] += jz * dt
         s[S_CW_T] += dt
-    if not fix:
+    if not fix or s[S_FIX_LATE] > 0.0:  # a fix that arrived in an IMU gap has no time good enough to align on
         return
     fresh = s[S_CW_OPEN] > 0.5 and t - s[S_CW_FIX_T] <= _fix_timeout(s, c)
     if (fresh and s[S_CW_T] >= COURSE_WINDOW_S and vn * vn + ve * ve > COURSE_MIN_SPEED_M_S * COURSE_MIN_SPEED_M_S
@@ -1494,7 +1499,7 @@ def _observer_step(s, c, t: float, dt: float, gx: float, gy: float, gz: float, a
     if obs_active(s, b):
         obs_propagate(s, b, c, t, dt, gx, gy, gz, ax, ay, az)
         if fix:
-            obs_fix(s, b, c, t, vn, ve, vd)
+            obs_fix(s, b, c, t, vn, ve, vd, s[S_FIX_LATE])
             if not obs_active(s, b):
                 s[S_HEAD_KNOWN] = -1.0
                 s[S_HEAD_CONF] = 0.0

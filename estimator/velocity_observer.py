@@ -202,6 +202,11 @@ def obs_start(s, b: int, c, t: float, qw: float, qx: float, qy: float, qz: float
     s[d + 9 * (N_ERR + 1)] = (0.5 * c.gnss_max_latency_s) ** 2
 
 
+def is_imu_gap(pdt: float, dt: float) -> bool:
+    """A step longer than 1.5 tracked sample periods ``pdt`` (0: none tracked yet) is an IMU gap: samples were lost."""
+    return pdt > 0.0 and dt > 1.5 * pdt
+
+
 def gap_share(pdt: float, dt: float):
     """A step of ``dt`` after samples ``pdt`` apart (the tracked sample period; 0: none yet): the share ``k`` of
     the change from the previous sample's rate (and specific force) to this one's to take off this one's for
@@ -210,7 +215,7 @@ def gap_share(pdt: float, dt: float):
     previous sample's to this one's (``k = (1 - pdt / dt) / 2``): across a gap in a roll reversal that is the
     difference between a few degrees and twenty. A normal step keeps ``k = 0`` (the IMU's own convention). The
     period follows the steps (slowly across gaps, so a lasting change of rate is learnt)."""
-    k = 0.5 * (1.0 - pdt / dt) if pdt > 0.0 and dt > 1.5 * pdt else 0.0
+    k = 0.5 * (1.0 - pdt / dt) if is_imu_gap(pdt, dt) else 0.0
     return k, (dt if pdt <= 0.0 else pdt + (0.1 if k == 0.0 else 0.01) * (dt - pdt))
 
 
@@ -484,13 +489,18 @@ def _phi_p_phi(s, b: int) -> None:
             s[p + j * n + i] = m
 
 
-def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float) -> bool:
+def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float, late_s: float = 0.0) -> bool:
     """Fuse one GNSS velocity fix (m/s NED, arrived at ``t``). Returns False when it was rejected by the
     innovation gate; stops the observer (its one recovery rule) when nothing was accepted for
-    ``aiding_timeout_s``."""
+    ``aiding_timeout_s``.
+
+    ``late_s`` > 0: the fix came with the first sample after an IMU gap whose unmeasured part is ``late_s``;
+    it arrived somewhere in it (uniformly, as far as anything tells), so it is taken as ``late_s / 2`` later
+    than the latency says, with the acceleration times ``late_s / sqrt(12)`` added to its noise. Taken at the
+    sample's time, the fix after a 0.47-s gap in A4/rollrev/1's roll reversal read as 2.6 deg of roll."""
     _propagate_covariance(s, b, c)
     g = c.gravity_m_s2
-    lat = s[b + O_L]
+    lat = s[b + O_L] + 0.5 * late_s
     td = t - lat
     if not _buffer_reaches(s, b, td - ACC_HALF_WINDOW_S):
         # the fix measured the velocity before the observer's memory begins (just after a start): its
@@ -508,6 +518,8 @@ def obs_fix(s, b: int, c, t: float, zn: float, ze: float, zd: float) -> bool:
     _measurement_rows(s, b, c, t, td, dcn, dce, dcd - g * lat)
     var_h = c.gnss_vel_sigma_m_s * c.gnss_vel_sigma_m_s * obs_noise_scale(s, b)
     s_mat = _innovation_covariance(s, b, var_h, 4.0 * var_h)
+    if late_s > 0.0:  # the arrival time's uncertainty: the velocity moved along the acceleration (-H's dL column)
+        s_mat = _plus_outer(s_mat, s[b + O_H + 9], s[b + O_H + 10], s[b + O_H + 11], late_s * late_s / 12.0)
     inv = _inverse3(s_mat)
     if inv[9] <= 0.0:
         return False
@@ -604,6 +616,12 @@ def _innovation_covariance(s, b: int, r_h: float, r_v: float):
         s12 += h1 * p2
         s22 += h2 * p2
     return (s00 + r_h, s01, s02, s01, s11 + r_h, s12, s02, s12, s22 + r_v)
+
+
+def _plus_outer(m, x: float, y: float, z: float, w: float):
+    """The 3 x 3 ``m`` (row-major tuple) plus ``w (x, y, z) (x, y, z)^T``."""
+    return (m[0] + w * x * x, m[1] + w * x * y, m[2] + w * x * z, m[3] + w * y * x, m[4] + w * y * y,
+            m[5] + w * y * z, m[6] + w * z * x, m[7] + w * z * y, m[8] + w * z * z)
 
 
 def _inverse3(m):

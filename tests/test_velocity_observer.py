@@ -299,3 +299,31 @@ def test_a_fix_from_before_the_observers_start_is_left_out():
     v_then = 50.0 + 5.0 * (t - lat - 10.0) + 5.0 * lat  # the start's velocity was carried forward by the prior
     assert V.obs_fix(s, b, c, t, v_then, 0.0, 0.0)
     assert s[b + V.O_N_FIX] == 1.0
+
+
+def test_a_fix_that_arrives_in_an_imu_gap_is_taken_as_arrived_in_it():
+    """A fix that arrives while the IMU is silent comes with the first sample after the gap; taken at that
+    sample's time it is up to the gap later than its latency says, metres per second in a turn. It is taken as
+    arrived halfway through the gap's unmeasured part, the rest of that time as noise along the acceleration.
+    The synthetic S-turns (fixes at 10 Hz, 0.1 s late) with a 0.4-s gap placed every 0.5 s from 20 to 35.5 s:
+    the tilt's max over the 3 s from the gap measured 0.67 deg on average and 1.11 at worst (at the sample's time:
+    0.82 and 4.17). In the suite A4/rollrev/1's max went 2.67 -> 1.23 deg."""
+    src = synthetic_source("turns", seed=0, rate_hz=RATE_HZ)
+    n = len(src.t_s)
+    lag = int(round(0.1 * RATE_HZ))
+    vel = np.full((n, 3), np.nan)
+    for i in range(0, n - lag, 20):
+        vel[i + lag] = src.vel_ned_m_s[i]
+    t = src.t_s - src.t_s[0]
+    worst = []
+    for g0 in np.arange(20.0, 36.0, 0.5):
+        gap = (t > g0) & (t < g0 + 0.4)
+        v = vel.copy()
+        inside = np.flatnonzero(gap & np.isfinite(vel[:, 0]))
+        v[np.flatnonzero(~gap & (t >= g0 + 0.4))[0]] = vel[inside[-1]]  # the last one to arrive wins the row
+        keep = ~gap
+        est = estimate(src.t_s[keep], src.gyro_rad_s[keep], src.accel_m_s2[keep], FilterParams(), vel_ned_m_s=v[keep])
+        err = np.degrees(metrics.inclination_error_rad(est.q, src.q_true[keep]))
+        worst.append(err[(t[keep] >= g0) & (t[keep] < g0 + 3.0)].max())
+    assert max(worst) < 1.5, f"worst {max(worst):.2f} deg after a gap"
+    assert np.mean(worst) < 0.75, f"mean of the maxima {np.mean(worst):.3f} deg"

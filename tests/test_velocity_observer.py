@@ -261,7 +261,7 @@ def test_the_autopilots_own_velocity_keeps_the_sensor_error_states_out():
 
 def _started_observer(t0_s: float, latency_s: float, accel_n_m_s2: float):
     """An observer started at ``t0_s`` in level flight north at 50 m/s, accelerating north (the start's fix
-    carried forward by ``latency_s``), and flown 0.5 s on with that acceleration: the IMU samples at 400 Hz."""
+    carried forward by ``latency_s``); :func:`_fly` flies it on."""
     p = FilterParams()
     c = coefficients(p)
     s = initial_state_vector(p)
@@ -269,10 +269,11 @@ def _started_observer(t0_s: float, latency_s: float, accel_n_m_s2: float):
     g = p.gravity_m_s2
     V.obs_start(s, b, c, t0_s, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 50.0, 0.0, 0.0, math.radians(2.0), latency_s,
                 accel_n_m_s2, 0.0, 0.0, 0.001)
-    return p, c, s, b, g
+    return c, s, b, g
 
 
 def _fly(s, b, c, g: float, t_from: float, t_to: float, accel_n_m_s2: float) -> float:
+    """IMU samples at 400 Hz from ``t_from`` to ``t_to``, level, accelerating north; returns the last time."""
     t = t_from
     while t < t_to - 1e-9:
         t += 0.0025
@@ -288,7 +289,7 @@ def test_a_fix_from_before_the_observers_start_is_left_out():
     latency went to 0.07 +- 0.02 s within a second of the start and the tilt kept 1.7-2 deg for 20 s; with the
     rule 0.11 +- 0.06 s and 1.0-1.5 deg, and the starts anywhere on target 3903 -> 3918 of 4060."""
     lat = 0.1
-    p, c, s, b, g = _started_observer(10.0, lat, 5.0)
+    c, s, b, g = _started_observer(10.0, lat, 5.0)
     t = _fly(s, b, c, g, 10.0, 10.05, 5.0)  # 50 ms of memory: the fix's time of validity (t - 0.1 s) is before it
     before = list(s[b + V.O_VN:b + V.O_VN + 3]) + [s[b + V.O_L], s[b + V.O_P + 9 * (V.N_ERR + 1)]]
     assert V.obs_fix(s, b, c, t, 51.0, 0.0, 0.0)
@@ -308,12 +309,7 @@ def test_a_fix_that_arrives_in_an_imu_gap_is_taken_as_arrived_in_it():
     The synthetic S-turns (fixes at 10 Hz, 0.1 s late) with a 0.4-s gap placed every 0.5 s from 20 to 35.5 s:
     the tilt's max over the 3 s from the gap measured 0.67 deg on average and 1.11 at worst (at the sample's time:
     0.82 and 4.17). In the suite A4/rollrev/1's max went 2.67 -> 1.23 deg."""
-    src = synthetic_source("turns", seed=0, rate_hz=RATE_HZ)
-    n = len(src.t_s)
-    lag = int(round(0.1 * RATE_HZ))
-    vel = np.full((n, 3), np.nan)
-    for i in range(0, n - lag, 20):
-        vel[i + lag] = src.vel_ned_m_s[i]
+    src, vel = _late_turns(0.1, noise_m_s=0.0)
     t = src.t_s - src.t_s[0]
     worst = []
     for g0 in np.arange(20.0, 36.0, 0.5):

@@ -296,13 +296,18 @@ class FilterParams:
     """Velocity observer: random walk of the gyro bias (rad/s/sqrt(s)). Default 3e-5: a bias instability of
     5 deg/h (2.4e-5 rad/s) wandering over 1 s to a minute, the MEMS data sheets' range."""
 
-    gyro_bias_sigma_rad_s: float = math.radians(0.3)
-    """Velocity observer: 1-sigma of each gyro bias axis at its start when no rest has measured the bias (a
-    start in flight), rad/s; never more than a third of ``bias_limit_rad_s``. Default 0.3 deg/s: one sigma of
-    an uncalibrated MEMS part's offset (ICM-42688 +-0.5 deg/s, BMI088 +-1 deg/s before calibration), six of
-    what an autopilot's calibration at boot leaves (temperature drift, about 0.05). The filter cannot know
-    which it is given; a third of the 2-deg/s bias limit (the previous prior) let the bias swing on GNSS noise
-    for the first 10-20 s of a start in flight."""
+    gyro_bias_sigma_rad_s: float = math.radians(0.1)
+    """Velocity observer (and the gate's predicted gyro error): 1-sigma of each gyro bias axis at its start when no
+    rest has measured the bias (a start in flight), rad/s; never more than a third of ``bias_limit_rad_s``.
+    Default 0.1 deg/s: what an autopilot's stream (RAW_IMU, HIGHRES_IMU, a DataFlash or ULog IMU) keeps of a MEMS
+    gyro's offset after its calibration at boot and the warm-up since. Measured in flight by the autopilot's own
+    EKF on the ArduPilot logs in ``flight_logs/`` (NKF1 GX-GZ): 0.02-0.05 deg/s on the hexacopter, 0.07-0.15 on
+    the plane, 0.08 RMS over the six axes. Why it matters: in a steady turn the bias is barely observable from
+    velocity and the tilt with it, so a start there is as good as this prior (the Cramer-Rao bound on the tilt
+    10 s after a start in f16/turn60/1's 60-deg turn, a perfect IMU otherwise: 4-5 deg with 0.3 deg/s, 1.6 with
+    0.1). An uncalibrated part (a raw sensor on a bench, no boot calibration: ICM-42688 +-0.5 deg/s, BMI088
+    +-1 deg/s) wants 0.3-0.5; ArduPilot's EKF3 starts from 0.5 at a ground alignment, where a rest measures it
+    within seconds."""
 
     accel_bias_sigma_m_s2: float | None = None
     """Velocity observer: 1-sigma prior of each accelerometer bias axis (m/s^2); 0 keeps the bias out of the

@@ -156,3 +156,16 @@ def test_demo_with_a_cold_kernel_cache_waits_for_the_bridge(tmp_path):
     assert doc["bridge"]["profile"] == "ardupilot"  # from the virtual ArduPilot's heartbeat, no flag
     assert doc["bridge"]["kernel"] == "numba"
     assert "waiting up to" in res.stderr and os.path.exists(out)
+
+
+def test_the_long_wait_for_a_started_bridge_ends_when_the_bridge_exits(tmp_path):
+    """`vfc --run-bridge` waits up to 600 s for the bridge it started (a first run compiles the kernel, over two
+    minutes on a loaded machine; 120 s once failed a fresh clone's `make demo`), but not for a bridge that is gone:
+    one that exits at once on a bad option ends the wait at once, with a reason."""
+    res = subprocess.run(gyrovert("vfc", "--run-bridge", "--synthetic", "turns", "--duration-s", "2",
+                                  "--bridge-arg=--no-such-option"),
+                         capture_output=True, text=True, env=ENV, cwd=ROOT, timeout=120)
+    assert res.returncode == 1, res.stdout + res.stderr
+    assert "waiting up to 600 s" in res.stderr
+    assert "the bridge exited" in res.stderr, res.stderr
+    assert "still waiting" not in res.stderr

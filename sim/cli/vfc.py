@@ -37,6 +37,14 @@ PROG = "gyrovert vfc"
 HELP = "virtual flight controller: stream a flight over MAVLink, score gyrovert's ATTITUDE"
 
 
+RUN_BRIDGE_WAIT_S = 600.0
+"""How long ``--run-bridge`` waits for the bridge it started, by default (s): its first run compiles the kernel
+(33 s on an idle 2-core machine, over 2 min on a loaded one: a 120-s wait failed a fresh clone's ``make demo``
+once); the wait ends at once if the bridge exits."""
+WAIT_NOTE_S = 30.0
+"""How often the wait says it is still waiting (s)."""
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     src = p.add_argument_group("flight")
     src.add_argument("--synthetic", choices=("turns", "wobble"), default=None,
@@ -87,7 +95,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                      help="start `gyrovert bridge` on a free 127.0.0.1 port for this flight and stop it after")
     out.add_argument("--wait-bridge-s", type=float, default=None, metavar="S",
                      help="before flying, send heartbeats until the bridge's heartbeat comes back, for up to S "
-                          "seconds (default: 120 with --run-bridge, where a first run compiles the kernel; "
+                          f"seconds (default: {RUN_BRIDGE_WAIT_S:g} with --run-bridge, for as long as the started "
+                          "bridge runs: its first run compiles the kernel, 30 s idle, minutes on a loaded machine; "
                           "else 0, fly at once)")
     out.add_argument("--bridge-arg", action="append", default=[], metavar="ARG",
                      help="extra argument for the started bridge (repeatable), e.g. --bridge-arg=--imu-rate-hz=100")
@@ -189,7 +198,7 @@ def fly(source, args: argparse.Namespace) -> int:
         say(f"starting the bridge: gyrovert bridge --connect udpin:127.0.0.1:{port} ...")
         bridge = subprocess.Popen(cmd, stderr=None if not args.quiet else subprocess.DEVNULL,
                                   env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    wait_s = args.wait_bridge_s if args.wait_bridge_s is not None else (120.0 if args.run_bridge else 0.0)
+    wait_s = args.wait_bridge_s if args.wait_bridge_s is not None else (RUN_BRIDGE_WAIT_S if args.run_bridge else 0.0)
     try:
         fc = VirtualFlightController(source, url, autopilot=args.autopilot, speedup=args.speedup,
                                      loop_rate_hz=args.loop_rate_hz, faults=faults, signing=policy,
@@ -198,8 +207,7 @@ def fly(source, args: argparse.Namespace) -> int:
                                      accept_unknown_streams=args.accept_unknown_streams)
         if wait_s > 0:
             say(f"waiting up to {wait_s:g} s for the bridge's heartbeat (it sends none before it is ready)")
-            alive = (lambda: bridge.poll() is None) if bridge is not None else None
-            if not fc.wait_for_gyrovert(wait_s, alive=alive):
+            if not _wait_for_bridge(fc, wait_s, bridge, say):
                 why = ("the bridge exited" if bridge is not None and bridge.poll() is not None else
                        f"no heartbeat from component 191 in {wait_s:g} s")
                 print(f"gyrovert vfc: {why}; not flying (is the bridge running and listening at {url}? "
@@ -244,6 +252,24 @@ def fly(source, args: argparse.Namespace) -> int:
     if not sc["attitude_received"]:
         return fail(PROG, _no_answer_reasons(url, report, args), EXIT_INPUT)
     return 0
+
+
+def _wait_for_bridge(fc, wait_s: float, bridge, say) -> bool:
+    """Wait up to ``wait_s`` for the bridge's heartbeat, saying every :data:`WAIT_NOTE_S` that it still waits; False
+    at once when the bridge this command started (``bridge``, or None) has exited. Why the note: a first run
+    compiles the kernel before the bridge says it is ready, and on a loaded machine that is minutes of silence."""
+    alive = (lambda: bridge.poll() is None) if bridge is not None else None
+    waited = 0.0
+    while waited < wait_s:
+        step = min(WAIT_NOTE_S, wait_s - waited)
+        if fc.wait_for_gyrovert(step, alive=alive):
+            return True
+        if alive is not None and not alive():
+            return False
+        waited += step
+        if waited < wait_s:
+            say(f"still waiting for the bridge after {waited:.0f} s (a first run compiles its kernel)")
+    return False
 
 
 def _no_answer_reasons(url: str, report, args: argparse.Namespace) -> str:

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from gyrovert.estimator.quaternion import from_euler_array
 from gyrovert.sim.bench.bounds import start_tilt_bound_deg
 
 G = 9.80665
@@ -24,12 +25,7 @@ def _steady_turn(bank_deg: float = 60.0, speed_m_s: float = 100.0, duration_s: f
     t = np.arange(0.0, duration_s, 1.0 / RATE_HZ)
     phi = math.radians(bank_deg)
     psi = G * math.tan(phi) / speed_m_s * t
-    qz = np.stack([np.cos(psi / 2), 0 * t, 0 * t, np.sin(psi / 2)], 1)  # heading, then bank
-    qx = np.array([math.cos(phi / 2), math.sin(phi / 2), 0.0, 0.0])
-    w1, x1, y1, z1 = qz.T
-    w2, x2, y2, z2 = qx
-    q = np.stack([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2, w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
-                  w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2, w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2], 1)
+    q = from_euler_array(np.full_like(t, phi), np.zeros_like(t), psi)
     f = np.tile([0.0, 0.0, -G / math.cos(phi)], (len(t), 1))
     return t, q, f
 

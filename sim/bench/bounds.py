@@ -29,19 +29,12 @@ import math
 
 import numpy as np
 
+from gyrovert.estimator.quaternion import rotate_array
+
 __all__ = ["start_tilt_bound_deg"]
 
 _WEAK_ATTITUDE_RAD = math.pi
 _WEAK_VELOCITY_M_S = 100.0
-
-
-def _rotation(q: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) body -> NED rotation matrices of (N, 4) Hamilton quaternions."""
-    w, x, y, z = np.asarray(q, dtype=float).T
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], 1)
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -75,8 +68,9 @@ def start_tilt_bound_deg(t_s: np.ndarray, q: np.ndarray, specific_force_m_s2: np
     ts = t[i0:i1]
     if len(ts) < 2:
         raise ValueError(f"the truth has fewer than two samples in [{start_s}, {end}] s")
-    rot = _rotation(q[i0:i1])
-    f_ned = np.einsum("nij,nj->ni", rot, np.asarray(specific_force_m_s2, dtype=float)[i0:i1])
+    qs = np.asarray(q, dtype=float)[i0:i1]
+    rot = np.swapaxes(rotate_array(qs[:, None, :], np.eye(3)), 1, 2)  # (N, 3, 3): column k is body axis k in NED
+    f_ned = rotate_array(qs, np.asarray(specific_force_m_s2, dtype=float)[i0:i1])
     b = _integral(ts, rot)
     big_f = _integral(ts, f_ned)
     g = _integral(ts, _skew(f_ned) @ b)

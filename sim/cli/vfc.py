@@ -39,8 +39,8 @@ HELP = "virtual flight controller: stream a flight over MAVLink, score gyrovert'
 
 RUN_BRIDGE_WAIT_S = 600.0
 """How long ``--run-bridge`` waits for the bridge it started, by default (s): its first run compiles the kernel
-(33 s on an idle 2-core machine, over 2 min on a loaded one: a 120-s wait failed a fresh clone's ``make demo``
-once); the wait ends at once if the bridge exits."""
+(2-2.5 min on this project's idle 2-core machine, more when it is loaded: a 120-s wait failed a fresh clone's
+``make demo``); the wait ends at once if the bridge exits."""
 WAIT_NOTE_S = 30.0
 """How often the wait says it is still waiting (s)."""
 
@@ -96,7 +96,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     out.add_argument("--wait-bridge-s", type=float, default=None, metavar="S",
                      help="before flying, send heartbeats until the bridge's heartbeat comes back, for up to S "
                           f"seconds (default: {RUN_BRIDGE_WAIT_S:g} with --run-bridge, for as long as the started "
-                          "bridge runs: its first run compiles the kernel, 30 s idle, minutes on a loaded machine; "
+                          "bridge runs: its first run compiles the kernel, minutes on a 2-core machine; "
                           "else 0, fly at once)")
     out.add_argument("--bridge-arg", action="append", default=[], metavar="ARG",
                      help="extra argument for the started bridge (repeatable), e.g. --bridge-arg=--imu-rate-hz=100")

@@ -31,20 +31,20 @@ import numpy as np
 
 from gyrovert.estimator.quaternion import rotate_array
 
-__all__ = ["start_tilt_bound_deg"]
+__all__ = ["start_tilt_bound_deg", "skew_array", "running_integral"]
 
 _WEAK_ATTITUDE_RAD = math.pi
 _WEAK_VELOCITY_M_S = 100.0
 
 
-def _skew(v: np.ndarray) -> np.ndarray:
+def skew_array(v: np.ndarray) -> np.ndarray:
     """(N, 3, 3) cross-product matrices ``[v x]`` of (N, 3) vectors."""
     z = np.zeros(len(v))
     return np.stack([np.stack([z, -v[:, 2], v[:, 1]], -1), np.stack([v[:, 2], z, -v[:, 0]], -1),
                      np.stack([-v[:, 1], v[:, 0], z], -1)], 1)
 
 
-def _integral(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+def running_integral(t: np.ndarray, x: np.ndarray) -> np.ndarray:
     """The trapezoidal running integral of ``x`` (N, ...) over ``t`` from ``t[0]``."""
     d = np.diff(t).reshape((-1,) + (1,) * (x.ndim - 1))
     return np.concatenate([np.zeros((1,) + x.shape[1:]), np.cumsum(0.5 * (x[1:] + x[:-1]) * d, 0)])
@@ -71,13 +71,13 @@ def start_tilt_bound_deg(t_s: np.ndarray, q: np.ndarray, specific_force_m_s2: np
     qs = np.asarray(q, dtype=float)[i0:i1]
     rot = np.swapaxes(rotate_array(qs[:, None, :], np.eye(3)), 1, 2)  # (N, 3, 3): column k is body axis k in NED
     f_ned = rotate_array(qs, np.asarray(specific_force_m_s2, dtype=float)[i0:i1])
-    b = _integral(ts, rot)
-    big_f = _integral(ts, f_ned)
-    g = _integral(ts, _skew(f_ned) @ b)
+    b = running_integral(ts, rot)
+    big_f = running_integral(ts, f_ned)
+    g = running_integral(ts, skew_array(f_ned) @ b)
     fixes = np.asarray(fix_t_s, dtype=float)
     fixes = fixes[(fixes >= ts[0]) & (fixes <= ts[-1])]
     j = np.searchsorted(ts, fixes).clip(0, len(ts) - 1)
-    h = np.concatenate([np.broadcast_to(np.eye(3), (len(j), 3, 3)), _skew(big_f[j]), -g[j]], 2)
+    h = np.concatenate([np.broadcast_to(np.eye(3), (len(j), 3, 3)), skew_array(big_f[j]), -g[j]], 2)
     w = np.diag(np.array([1.0, 1.0, 0.25]) / gnss_sigma_m_s ** 2)
     info = np.einsum("nji,jk,nkl->il", h, w, h)
     info[:3, :3] += np.eye(3) / _WEAK_VELOCITY_M_S ** 2

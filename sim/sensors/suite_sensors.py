@@ -57,6 +57,8 @@ class Streams:
     """(M,) airspeed at the rows where a reading arrives, NaN elsewhere."""
     gnss_fixes: int
     airspeed_readings: int
+    gnss_valid_t_s: np.ndarray
+    """(M,) the time of validity of the fix at each row of ``vel_ned_m_s`` (what it measured), NaN elsewhere."""
 
 
 def _in_spans(t: np.ndarray, spans) -> np.ndarray:
@@ -111,6 +113,8 @@ def make_streams(t_true_s: np.ndarray, gyro_rad_s: np.ndarray, specific_force_m_
     rows = _deliver(rows_t, ticks + spec.gnss_latency_s)
     ok = rows >= 0
     vel[rows[ok]] = fixes[ok]  # two fixes on one row (after a gap): the later one wins, as on a real link
+    valid_t = np.full(m, np.nan)
+    valid_t[rows[ok]] = ticks[ok]
 
     airspeed = np.full(m, np.nan)
     n_air = 0
@@ -124,4 +128,4 @@ def make_streams(t_true_s: np.ndarray, gyro_rad_s: np.ndarray, specific_force_m_
         airspeed[rows[ok]] = values[ok]
         n_air = int(np.isfinite(airspeed).sum())
     return Streams(imu=imu, vel_ned_m_s=vel, airspeed_m_s=airspeed, gnss_fixes=int(np.isfinite(vel[:, 0]).sum()),
-                   airspeed_readings=n_air)
+                   airspeed_readings=n_air, gnss_valid_t_s=valid_t)

@@ -95,7 +95,8 @@ O_BA = 52  # accelerometer bias (3), m/s^2, body FRD; kept across a restart
 O_SG = 55  # gyro scale-factor errors (3, fraction): measured rate_i = (1 + k_i) omega_i + bias_i; kept likewise
 O_RK = 58  # GNSS velocity noise: the variance scale on gnss_vel_sigma_m_s^2 the innovations show (>= 1); kept
 O_NISM = 59  # mean normalised innovation squared over the last NIS_FIXES fixes (3 when consistent); kept
-O_P = 60  # covariance (16 x 16, row-major); left as it was when the observer stops (the sensor errors' variances
+O_LW = 60  # the body rate's exponential mean over GAP_SLOPE_TAU_S (3, rad/s): its slope before an IMU gap
+O_P = 63  # covariance (16 x 16, row-major); left as it was when the observer stops (the sensor errors' variances
 # carry over to the next start; zero: never estimated, the prior)
 O_A = O_P + N_ERR * N_ERR  # scratch: Phi P (16 x 16), then P H^T (16 x 3) and the gain (16 x 3)
 O_E = O_A + N_ERR * N_ERR  # scratch: the transition's blocks E_tb, E_vt, E_vb, E_tk, E_vk (3 x 3 each)
@@ -114,6 +115,11 @@ NOISE_SCALE_MAX = 4.0
 2.9-Hz IMU of a telemetry log: unbounded, the scale fed on itself there, 3.80 -> 12.99 deg against the
 autopilot; bounded at 4, 3.84), and a larger variance would only take the fixes' weight away."""
 O_COV_STEP_S = 0.02
+GAP_SLOPE_TAU_S = 0.02
+"""Time constant (s) of the rate's exponential mean whose lag gives the rate's slope before an IMU gap,
+``(omega - mean) / tau``: short against the manoeuvres' changes of rate (a quarter of a 2.5-Hz pitch oscillation is
+0.1 s), long enough to average the gyro's noise (8 samples at 400 Hz: 14 deg/s^2 of slope noise for a BMI088,
+0.2 deg of attitude sigma across a 0.3-s gap)."""
 """Covariance propagation step (s): short against the attitude dynamics, long against the IMU period."""
 O_START_TILT_SIGMA_RAD = math.radians(2.0)
 """Roll and pitch uncertainty at the start (1 sigma): the gated filter's aided tilt is within a few degrees."""
@@ -243,6 +249,9 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
     az -= s[b + O_BA + 2]
     if not math.isfinite(s[b + O_PW]):  # the first step after the start: no previous sample
         _set_previous(s, b, wx, wy, wz, ax, ay, az)
+        s[b + O_LW] = wx
+        s[b + O_LW + 1] = wy
+        s[b + O_LW + 2] = wz
     k, s[b + O_PDT] = gap_share(s[b + O_PDT], dt)  # across an IMU gap, the rate and force go linearly
     ow, ox, oy, oz = s[b + O_QW], s[b + O_QW + 1], s[b + O_QW + 2], s[b + O_QW + 3]
     dw, dx, dy, dz = rotation_vector_to_quat((wx + k * (s[b + O_PW] - wx)) * dt, (wy + k * (s[b + O_PW + 1] - wy)) * dt,
@@ -285,7 +294,7 @@ def obs_propagate(s, b: int, c, t: float, dt: float, gx: float, gy: float, gz: f
         s[m + 2] += r[3 * k + 2] * wz * dt
     f_dyn = math.sqrt(ax * ax + ay * ay + az * az) - c.gravity_m_s2
     s[b + O_F2] += f_dyn * f_dyn * dt
-    _step_error(s, b, dt, wx, wy, wz, ax, ay, az)
+    _step_error(s, b, dt, k > 0.0, wx, wy, wz, ax, ay, az)
     if s[b + O_IT] >= O_COV_STEP_S:
         _propagate_covariance(s, b, c)
     if t - s[b + O_RB_T] >= _rb_spacing(c):
@@ -328,11 +337,20 @@ def _coriolis_m_s2(s, b: int, c):
     return -(we * vd - wd * ve), -(wd * vn - wn * vd), -(wn * ve - we * vn)
 
 
-def _step_error(s, b: int, dt: float, wx: float, wy: float, wz: float, ax: float, ay: float, az: float) -> None:
+def _step_error(s, b: int, dt: float, gap: bool, wx: float, wy: float, wz: float, ax: float, ay: float,
+                az: float) -> None:
     """A step is integrated with the rate and specific force of the sample that ends it; how they went in
     between is not known, so the step adds up to half their change times the step to the attitude and
     velocity errors (taken as one sigma). Negligible at the IMU rate; across a gap (a bus stall) it is what
-    opens the covariance, so the next fixes correct what the gap cost instead of being read as tilt."""
+    opens the covariance, so the next fixes correct what the gap cost instead of being read as tilt.
+
+    Across a gap the rate may also have bent away from the line between its ends: a parabola through the last
+    rate before the gap, with the slope it had there (``a0``, from the exponential mean), and the first after it
+    leaves the line by ``(a0 - chord) dt^2 / 6`` of attitude (theory sec. 6, eq. 11a), added as a second sigma. Why: the
+    end rates alone say nothing of a pitch oscillation whose trough falls inside the gap (c172x/loop/0, a 0.29-s gap
+    at a loop's entry: 4.6 deg of error under 0.5 deg of sigma, which the observer then read as 0.15 deg/s of
+    gyro bias for 20 s). On the suite's 157 gaps longer than 30 ms no error is beyond three sigmas with it (1.2-1.8 %
+    without)."""
     dwx = wx - s[b + O_PW]
     dwy = wy - s[b + O_PW + 1]
     dwz = wz - s[b + O_PW + 2]
@@ -341,9 +359,18 @@ def _step_error(s, b: int, dt: float, wx: float, wy: float, wz: float, ax: float
     dfz = az - s[b + O_PF + 2]
     q_t = 0.25 * dt * dt * (dwx * dwx + dwy * dwy + dwz * dwz)
     q_v = 0.25 * dt * dt * (dfx * dfx + dfy * dfy + dfz * dfz)
+    if gap:
+        cx = (s[b + O_PW] - s[b + O_LW]) / GAP_SLOPE_TAU_S - dwx / dt
+        cy = (s[b + O_PW + 1] - s[b + O_LW + 1]) / GAP_SLOPE_TAU_S - dwy / dt
+        cz = (s[b + O_PW + 2] - s[b + O_LW + 2]) / GAP_SLOPE_TAU_S - dwz / dt
+        q_t += (cx * cx + cy * cy + cz * cz) * (dt * dt / 6.0) ** 2
     for i in range(3):
         s[b + O_P + i * (N_ERR + 1)] += q_t
         s[b + O_P + (3 + i) * (N_ERR + 1)] += q_v
+    a = math.exp(-dt / GAP_SLOPE_TAU_S)
+    s[b + O_LW] = wx + a * (s[b + O_LW] - wx)
+    s[b + O_LW + 1] = wy + a * (s[b + O_LW + 1] - wy)
+    s[b + O_LW + 2] = wz + a * (s[b + O_LW + 2] - wz)
     _set_previous(s, b, wx, wy, wz, ax, ay, az)
 
 

@@ -323,3 +323,36 @@ def test_a_fix_that_arrives_in_an_imu_gap_is_taken_as_arrived_in_it():
         worst.append(err[(t[keep] >= g0) & (t[keep] < g0 + 3.0)].max())
     assert max(worst) < 1.5, f"worst {max(worst):.2f} deg after a gap"
     assert np.mean(worst) < 0.75, f"mean of the maxima {np.mean(worst):.3f} deg"
+
+
+@pytest.mark.parametrize("curvature_deg_s3", [0.0, 1167.0, 2000.0])
+def test_the_gap_variance_covers_a_rate_that_bends_inside_the_gap(curvature_deg_s3):
+    """A pitch rate along a parabola with a 0.3-s gap (1167 deg/s^3: a trough, the rate back where it was, as in
+    c172x/loop/0): the line between the gap's
+    end rates misses the attitude by ``c h^3 / 6``; the sigma the step adds to the attitude covariance from the
+    rate's slope before the gap covers it (within 10 %, so the next fixes correct the attitude rather than learn it
+    as a bias), and with no bend it adds only the line's own term, ``0.5 h |dw|``."""
+    s = [0.0] * K.N_STATE
+    b = K.S_OBS
+    dt, h = 1.0 / 400.0, 0.3
+    a0, curv = math.radians(-350.0), math.radians(curvature_deg_s3)
+
+    def rate(t):
+        return math.radians(40.0) + a0 * t + curv * t * t
+    times = np.arange(-0.2, 0.0 + 1e-12, dt)
+    V._set_previous(s, b, 0.0, rate(times[0]), 0.0, 0.0, 0.0, -9.8)
+    s[b + V.O_LW:b + V.O_LW + 3] = [0.0, rate(times[0]), 0.0]
+    for t in times[1:]:  # samples up to the gap, at 400 Hz
+        V._step_error(s, b, dt, False, 0.0, rate(t), 0.0, 0.0, 0.0, -9.8)
+    for i in range(3):
+        s[b + V.O_P + i * (V.N_ERR + 1)] = 0.0
+    V._step_error(s, b, h, True, 0.0, rate(h), 0.0, 0.0, 0.0, -9.8)  # the first sample after the gap
+    sigma = math.sqrt(s[b + V.O_P + 1 * (V.N_ERR + 1)])
+    ts = np.linspace(0.0, h, 3001)
+    line_error = abs(0.5 * h * (rate(0.0) + rate(h)) - np.trapezoid([rate(t) for t in ts], ts))
+    line_term = 0.5 * h * abs(rate(h) - rate(0.0))
+    if curvature_deg_s3 == 0.0:
+        # the slope is known, the bend is not: a straight rate leaves the slope's term, (a0 - chord) h^2 / 6 = 0
+        assert sigma == pytest.approx(line_term, rel=0.02, abs=1e-5)
+    else:
+        assert math.hypot(line_error, line_term) == pytest.approx(sigma, rel=0.1)

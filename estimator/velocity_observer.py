@@ -346,11 +346,11 @@ def _step_error(s, b: int, dt: float, gap: bool, wx: float, wy: float, wz: float
 
     Across a gap the rate may also have bent away from the line between its ends: a parabola through the last
     rate before the gap, with the slope it had there (``a0``, from the exponential mean), and the first after it
-    leaves the line by ``(a0 - chord) dt^2 / 6`` of attitude (theory sec. 6, eq. 11a), added as a second sigma. Why: the
-    end rates alone say nothing of a pitch oscillation whose trough falls inside the gap (c172x/loop/0, a 0.29-s gap
-    at a loop's entry: 4.6 deg of error under 0.5 deg of sigma, which the observer then read as 0.15 deg/s of
-    gyro bias for 20 s). On the suite's 157 gaps longer than 30 ms no error is beyond three sigmas with it (1.2-1.8 %
-    without)."""
+    leaves the line by ``(a0 - chord) dt^2 / 6`` of attitude (theory sec. 6, eq. 11a). The sigma is the larger of
+    the two: both describe one unknown, how the rate went between the ends. Why: the end rates alone say nothing
+    of a pitch oscillation whose trough falls inside the gap (c172x/loop/0, a 0.29-s gap at a loop's entry: 4.6 deg
+    of error under 0.5 deg of sigma, which the observer then read as 0.15 deg/s of gyro bias for 20 s). On the
+    suite's 157 gaps longer than 30 ms no error is beyond three sigmas with it (1.2-1.8 % without)."""
     dwx = wx - s[b + O_PW]
     dwy = wy - s[b + O_PW + 1]
     dwz = wz - s[b + O_PW + 2]
@@ -363,7 +363,7 @@ def _step_error(s, b: int, dt: float, gap: bool, wx: float, wy: float, wz: float
         cx = (s[b + O_PW] - s[b + O_LW]) / GAP_SLOPE_TAU_S - dwx / dt
         cy = (s[b + O_PW + 1] - s[b + O_LW + 1]) / GAP_SLOPE_TAU_S - dwy / dt
         cz = (s[b + O_PW + 2] - s[b + O_LW + 2]) / GAP_SLOPE_TAU_S - dwz / dt
-        q_t += (cx * cx + cy * cy + cz * cz) * (dt * dt / 6.0) ** 2
+        q_t = max(q_t, (cx * cx + cy * cy + cz * cz) * (dt * dt / 6.0) ** 2)
     for i in range(3):
         s[b + O_P + i * (N_ERR + 1)] += q_t
         s[b + O_P + (3 + i) * (N_ERR + 1)] += q_v

@@ -325,13 +325,13 @@ def test_a_fix_that_arrives_in_an_imu_gap_is_taken_as_arrived_in_it():
     assert np.mean(worst) < 0.75, f"mean of the maxima {np.mean(worst):.3f} deg"
 
 
-@pytest.mark.parametrize("curvature_deg_s3", [0.0, 1167.0, 2000.0])
+@pytest.mark.parametrize("curvature_deg_s3", [0.0, 1167.0, 1500.0])
 def test_the_gap_variance_covers_a_rate_that_bends_inside_the_gap(curvature_deg_s3):
     """A pitch rate along a parabola with a 0.3-s gap (1167 deg/s^3: a trough, the rate back where it was, as in
     c172x/loop/0): the line between the gap's
-    end rates misses the attitude by ``c h^3 / 6``; the sigma the step adds to the attitude covariance from the
-    rate's slope before the gap covers it (within 10 %, so the next fixes correct the attitude rather than learn it
-    as a bias), and with no bend it adds only the line's own term, ``0.5 h |dw|``."""
+    end rates misses the attitude by ``c h^3 / 6``, more than the end rates' own term ``0.5 h |dw|``; the sigma the
+    step adds to the attitude covariance from the rate's slope before the gap is that miss (within 10 %, so the next
+    fixes correct the attitude rather than learn it as a bias), and with no bend it is the line's own term."""
     s = [0.0] * K.N_STATE
     b = K.S_OBS
     dt, h = 1.0 / 400.0, 0.3
@@ -355,4 +355,5 @@ def test_the_gap_variance_covers_a_rate_that_bends_inside_the_gap(curvature_deg_
         # the slope is known, the bend is not: a straight rate leaves the slope's term, (a0 - chord) h^2 / 6 = 0
         assert sigma == pytest.approx(line_term, rel=0.02, abs=1e-5)
     else:
-        assert math.hypot(line_error, line_term) == pytest.approx(sigma, rel=0.1)
+        assert line_error > line_term
+        assert sigma == pytest.approx(line_error, rel=0.1)

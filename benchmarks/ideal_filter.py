@@ -23,9 +23,9 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from gyrovert.estimator import FilterParams
-from gyrovert.estimator.quaternion import rotate_array
 from gyrovert.sim.bench import ideal, references, suite
-from gyrovert.sim.bench.ideal import GROUPS, ideal_tilt_error_deg
+from gyrovert.sim.bench.bounds import rotation_matrices
+from gyrovert.sim.bench.ideal import GROUPS, ideal_tilt_error_deg, interp_rows
 from gyrovert.sim.bench.scoring import WARMUP_S, score
 from gyrovert.sim.sensors.imu_model import preset
 
@@ -37,29 +37,23 @@ VARIANTS = {"ideal": (GROUPS, False, False), "ideal_own": (OBSERVER_GROUPS, Fals
 the GNSS latency from gyrovert's own prior instead of knowing it)."""
 
 
-def _on_grid(kept: np.ndarray, n: int, x: np.ndarray) -> np.ndarray:
-    """Samples ``x`` (M, 3) taken at the truth rows ``kept``, linearly interpolated onto all ``n`` rows."""
-    grid = np.arange(n)
-    return np.column_stack([np.interp(grid, kept, x[:, j]) for j in range(3)])
-
-
 def _sample_errors(flight, imu, through_gaps: bool) -> tuple[np.ndarray, np.ndarray]:
     """Measured minus true IMU samples (N, 3) on the truth's grid. Across the missing samples, either the errors
     are interpolated (no gap: ``through_gaps`` False) or the measurements are (a line across the gap, as an
     estimator bridges it; its error against the truth stays in)."""
     kept = np.flatnonzero(imu.kept)
-    n = len(flight.t_s)
+    grid = np.arange(len(flight.t_s))
     if through_gaps:
-        return (_on_grid(kept, n, imu.gyro_rad_s) - flight.gyro_rad_s,
-                _on_grid(kept, n, imu.accel_m_s2) - flight.specific_force_m_s2)
-    return (_on_grid(kept, n, imu.gyro_rad_s - flight.gyro_rad_s[kept]),
-            _on_grid(kept, n, imu.accel_m_s2 - flight.specific_force_m_s2[kept]))
+        return (interp_rows(grid, kept, imu.gyro_rad_s) - flight.gyro_rad_s,
+                interp_rows(grid, kept, imu.accel_m_s2) - flight.specific_force_m_s2)
+    return (interp_rows(grid, kept, imu.gyro_rad_s - flight.gyro_rad_s[kept]),
+            interp_rows(grid, kept, imu.accel_m_s2 - flight.specific_force_m_s2[kept]))
 
 
 def _gap_impulses(flight, imu, with_gaps: tuple, without: tuple) -> list[tuple[int, np.ndarray]]:
     """At the end of each run of missing samples, the variance its line adds: the squares of the velocity and
     attitude errors the line made across it (what the gap really cost; a calibrated oracle for its size)."""
-    rot = np.swapaxes(rotate_array(flight.q[:, None, :], np.eye(3)), 1, 2)
+    rot = rotation_matrices(flight.q)
     f_ned = np.einsum("nij,nj->ni", rot, flight.specific_force_m_s2)
     e1, v1 = ideal.true_errors(flight.t_s, rot, f_ned, *with_gaps)
     e0, v0 = ideal.true_errors(flight.t_s, rot, f_ned, *without)
@@ -97,7 +91,7 @@ def compare_run(spec: suite.RunSpec, variants: dict[str, tuple[tuple[str, ...], 
     impulses = _gap_impulses(flight, imu, gaps, no_gaps)
     rows = np.isfinite(streams.gnss_valid_t_s)
     fix_t = streams.gnss_valid_t_s[rows]
-    truth = np.column_stack([np.interp(fix_t, flight.t_s, flight.vel_ned_m_s[:, j]) for j in range(3)])
+    truth = interp_rows(fix_t, flight.t_s, flight.vel_ned_m_s)
     model = preset(imu_name, **overrides)
     latency_prior_s = 0.5 * params.resolved_gnss_max_latency_s  # the observer's prior: mean and sigma
     assumed_t = fix_t + sensors.gnss_latency_s - latency_prior_s

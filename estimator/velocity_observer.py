@@ -115,12 +115,12 @@ NOISE_SCALE_MAX = 4.0
 2.9-Hz IMU of a telemetry log: unbounded, the scale fed on itself there, 3.80 -> 12.99 deg against the
 autopilot; bounded at 4, 3.84), and a larger variance would only take the fixes' weight away."""
 O_COV_STEP_S = 0.02
+"""Covariance propagation step (s): short against the attitude dynamics, long against the IMU period."""
 GAP_SLOPE_TAU_S = 0.02
 """Time constant (s) of the rate's exponential mean whose lag gives the rate's slope before an IMU gap,
 ``(omega - mean) / tau``: short against the manoeuvres' changes of rate (a quarter of a 2.5-Hz pitch oscillation is
 0.1 s), long enough to average the gyro's noise (8 samples at 400 Hz: 14 deg/s^2 of slope noise for a BMI088,
 0.2 deg of attitude sigma across a 0.3-s gap)."""
-"""Covariance propagation step (s): short against the attitude dynamics, long against the IMU period."""
 O_START_TILT_SIGMA_RAD = math.radians(2.0)
 """Roll and pitch uncertainty at the start (1 sigma): the gated filter's aided tilt is within a few degrees."""
 O_START_YAW_SIGMA_RAD = math.radians(20.0)

@@ -31,7 +31,7 @@ import numpy as np
 
 from gyrovert.estimator.quaternion import rotate_array
 
-__all__ = ["start_tilt_bound_deg", "skew_array", "running_integral"]
+__all__ = ["start_tilt_bound_deg", "skew_array", "running_integral", "rotation_matrices"]
 
 _WEAK_ATTITUDE_RAD = math.pi
 _WEAK_VELOCITY_M_S = 100.0
@@ -42,6 +42,11 @@ def skew_array(v: np.ndarray) -> np.ndarray:
     z = np.zeros(len(v))
     return np.stack([np.stack([z, -v[:, 2], v[:, 1]], -1), np.stack([v[:, 2], z, -v[:, 0]], -1),
                      np.stack([-v[:, 1], v[:, 0], z], -1)], 1)
+
+
+def rotation_matrices(q: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotation matrices of (N, 4) quaternions body FRD -> NED: column k is body axis k in NED."""
+    return np.swapaxes(rotate_array(np.asarray(q, dtype=float)[:, None, :], np.eye(3)), 1, 2)
 
 
 def running_integral(t: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -69,7 +74,7 @@ def start_tilt_bound_deg(t_s: np.ndarray, q: np.ndarray, specific_force_m_s2: np
     if len(ts) < 2:
         raise ValueError(f"the truth has fewer than two samples in [{start_s}, {end}] s")
     qs = np.asarray(q, dtype=float)[i0:i1]
-    rot = np.swapaxes(rotate_array(qs[:, None, :], np.eye(3)), 1, 2)  # (N, 3, 3): column k is body axis k in NED
+    rot = rotation_matrices(qs)
     f_ned = rotate_array(qs, np.asarray(specific_force_m_s2, dtype=float)[i0:i1])
     b = running_integral(ts, rot)
     big_f = running_integral(ts, f_ned)

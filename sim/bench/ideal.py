@@ -32,11 +32,10 @@ from collections.abc import Iterable
 import numpy as np
 
 from gyrovert.estimator.constants import STANDARD_GRAVITY_M_S2
-from gyrovert.estimator.quaternion import rotate_array
-from gyrovert.sim.bench.bounds import running_integral, skew_array
+from gyrovert.sim.bench.bounds import rotation_matrices, running_integral, skew_array
 from gyrovert.sim.sensors.imu_model import ImuErrorModel
 
-__all__ = ["GROUPS", "ideal_tilt_error_deg", "true_errors"]
+__all__ = ["GROUPS", "ideal_tilt_error_deg", "true_errors", "interp_rows"]
 
 GROUPS = ("gyro_bias", "gyro_scale", "gyro_misalignment", "accel_bias", "accel_scale", "accel_misalignment")
 """The error groups the ideal filter can estimate (each is always in the data)."""
@@ -46,6 +45,11 @@ _L = 30  # the latency error's index
 _START_VELOCITY_M_S = 0.5
 _START_TILT_RAD = math.radians(2.0)
 _START_HEADING_RAD = math.radians(3.0)
+
+
+def interp_rows(t_query: np.ndarray, t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(K, 3) rows of ``x`` (N, 3), sampled at ``t`` (N,), linearly interpolated at ``t_query`` (K,)."""
+    return np.column_stack([np.interp(t_query, t, x[:, j]) for j in range(3)])
 
 
 def _sensitivity(rot: np.ndarray, x: np.ndarray) -> np.ndarray:
@@ -70,8 +74,8 @@ def _group_states(group: str) -> list[int]:
     return [base + 3 + 3 * i + j for i in range(3) for j in range(3) if (i == j) == diagonal]
 
 
-def _prior(model: ImuErrorModel, groups: set[str]) -> tuple[np.ndarray, np.ndarray]:
-    """Initial variances (30,) and which states are estimated (30,) bool."""
+def _prior(model: ImuErrorModel, groups: set[str], latency_sigma_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Initial variances (31,) and which states are estimated (31,) bool; the latency's only with a sigma > 0."""
     def block(bias: float, scale: float, mis: float) -> list[float]:
         m = np.full((3, 3), mis)
         np.fill_diagonal(m, scale)
@@ -79,9 +83,9 @@ def _prior(model: ImuErrorModel, groups: set[str]) -> tuple[np.ndarray, np.ndarr
     sig = np.array([_START_VELOCITY_M_S] * 3 + [_START_TILT_RAD] * 2 + [_START_HEADING_RAD]
                    + block(model.gyro_bias_rad_s, model.gyro_scale_error, model.gyro_misalignment_rad)
                    + block(model.accel_bias_m_s2, model.accel_scale_error, model.accel_misalignment_rad))
-    sig = np.append(sig, 0.0)
+    sig = np.append(sig, latency_sigma_s)
     use = np.ones(_N, dtype=bool)
-    use[_L] = False
+    use[_L] = latency_sigma_s > 0.0
     for g in set(GROUPS) - groups:
         use[_group_states(g)] = False
     return sig ** 2, use
@@ -118,7 +122,7 @@ def ideal_tilt_error_deg(t_s: np.ndarray, q: np.ndarray, gyro_true_rad_s: np.nda
     if not gnss_sigma_m_s > 0.0:
         raise ValueError(f"expected gnss_sigma_m_s > 0, got {gnss_sigma_m_s!r}")
     t = np.asarray(t_s, dtype=float)
-    rot = np.swapaxes(rotate_array(np.asarray(q, dtype=float)[:, None, :], np.eye(3)), 1, 2)
+    rot = rotation_matrices(q)
     f_body = np.asarray(specific_force_m_s2, dtype=float)
     f_ned = np.einsum("nij,nj->ni", rot, f_body)
     e_true, dv_true = true_errors(t, rot, f_ned, np.asarray(gyro_error_rad_s, float), np.asarray(accel_error_m_s2,
@@ -128,7 +132,7 @@ def ideal_tilt_error_deg(t_s: np.ndarray, q: np.ndarray, gyro_true_rad_s: np.nda
     big_f = running_integral(t, f_ned)
     k_int = running_integral(t, skew_array(f_ned) @ cg)
 
-    var0, use = _prior(model, groups)
+    var0, use = _prior(model, groups, latency_sigma_s)
     p = np.diag(var0)
     p[~use, :] = 0.0
     p[:, ~use] = 0.0
@@ -142,17 +146,12 @@ def ideal_tilt_error_deg(t_s: np.ndarray, q: np.ndarray, gyro_true_rad_s: np.nda
     r = np.diag(np.array([1.0, 1.0, 4.0]) * gnss_sigma_m_s ** 2)
     fixes = np.asarray(fix_t_s, dtype=float)
     assumed = fixes if fix_assumed_t_s is None else np.asarray(fix_assumed_t_s, dtype=float)
-    if latency_sigma_s > 0.0:
-        p[_L, _L] = latency_sigma_s ** 2
-        use[_L] = True
     # the velocity (truth) the filter compares a fix with, against the one it measured: V = int (R f + g) dt
     vel_int = big_f + np.outer(t, [0.0, 0.0, STANDARD_GRAVITY_M_S2])
     accel_ned = f_ned + np.array([0.0, 0.0, STANDARD_GRAVITY_M_S2])
-
-    def at(x_: np.ndarray, tt: np.ndarray) -> np.ndarray:
-        return np.column_stack([np.interp(tt, t, x_[:, j]) for j in range(3)])
-    y_all = at(dv_true, assumed) + at(vel_int, assumed) - at(vel_int, fixes) - np.asarray(fix_error_m_s)
-    a_all = at(accel_ned, assumed)
+    y_all = (interp_rows(assumed, t, dv_true) + interp_rows(assumed, t, vel_int) - interp_rows(fixes, t, vel_int)
+             - np.asarray(fix_error_m_s))
+    a_all = interp_rows(assumed, t, accel_ned)
     events = sorted([(int(i), 1, (y, acc)) for i, y, acc in zip(np.searchsorted(t, assumed).clip(1, len(t) - 1),
                                                                 y_all, a_all, strict=True)]
                     + [(int(i), 0, np.asarray(v, dtype=float)) for i, v in impulses] + [(len(t) - 1, 2, None)],
@@ -182,7 +181,7 @@ def ideal_tilt_error_deg(t_s: np.ndarray, q: np.ndarray, gyro_true_rad_s: np.nda
         y, acc = payload
         h = np.zeros((3, _N))
         h[:, :3] = np.eye(3)
-        h[:, _L] = acc if use[_L] else 0.0
+        h[:, _L] = acc  # the latency's variance is 0 when it is not a state
         ph = p @ h.T
         gain = np.linalg.solve(h @ ph + r, ph.T).T
         x = x + gain @ (y - h @ x)
